@@ -1,0 +1,1 @@
+"""evaluation core (ROS-free)."""

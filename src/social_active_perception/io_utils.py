@@ -1,0 +1,66 @@
+"""Small I/O helpers shared by every part: atomic writes, YAML config loading."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from typing import Any, Dict, Optional
+
+import yaml
+
+PACKAGE_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+"""Repository / package root (holds config/, worlds/, models/) when run from the source tree."""
+
+
+def package_path(*parts: str) -> str:
+    """Absolute path of a file shipped with the package (e.g. ``package_path('config', 'x.yaml')``)."""
+    return os.path.join(PACKAGE_ROOT, *parts)
+
+
+def atomic_write_bytes(path: str, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename.
+
+    A reader (or an interrupted run) never sees a half-written file.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str, text: str) -> None:
+    """Atomic text write (UTF-8); see :func:`atomic_write_bytes`."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: str, obj: Any) -> None:
+    """Atomic JSON write with sorted keys and indentation."""
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def atomic_write_yaml(path: str, obj: Any, header: Optional[str] = None) -> None:
+    """Atomic YAML write; ``header`` lines are prepended as comments."""
+    text = yaml.safe_dump(obj, sort_keys=False, default_flow_style=False)
+    if header:
+        text = "".join("# %s\n" % line for line in header.splitlines()) + text
+    atomic_write_text(path, text)
+
+
+def load_yaml(path: str) -> Dict[str, Any]:
+    """Load a YAML mapping; raise ValueError naming the file when it is not a mapping."""
+    with open(path, "r", encoding="utf-8") as f:
+        data = yaml.safe_load(f)
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ValueError("%s: expected a mapping at top level, got %s" % (path, type(data).__name__))
+    return data

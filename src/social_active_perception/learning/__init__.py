@@ -1,0 +1,1 @@
+"""learning core (ROS-free)."""

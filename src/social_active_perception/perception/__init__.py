@@ -1,0 +1,1 @@
+"""perception core (ROS-free)."""
