@@ -33,6 +33,8 @@
   <exec_depend>actionlib</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <!-- test/integration/*.test start rostest's hztest/publishtest nodes; roslaunch-check wants a run dependency. -->
+  <exec_depend>rostest</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -41,7 +43,6 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- torch, gymnasium and rosbags have no rosdep keys everywhere: requirements.txt installs them. -->
 
-  <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>python3-pytest</test_depend>
 

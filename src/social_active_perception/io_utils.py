@@ -57,7 +57,7 @@ def atomic_write_yaml(path: str, obj: Any, header: Optional[str] = None) -> None
 
 def load_yaml(path: str) -> Dict[str, Any]:
     """Load a YAML mapping; raise ValueError naming the file when it is not a mapping."""
-    with open(path, "r", encoding="utf-8") as f:
+    with open(path, encoding="utf-8") as f:
         data = yaml.safe_load(f)
     if data is None:
         return {}

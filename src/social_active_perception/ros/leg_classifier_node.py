@@ -1,0 +1,70 @@
+"""ROS node around the template leg classifier (thesis Alg 13).
+
+Subscribes ``scan`` (sensor_msgs/LaserScan; remap to ``scan_raw``), publishes ``scan_likely`` and
+``scan_undefined`` (LaserScan copies holding only LIKELY / UNDEFINED points, inf elsewhere) and
+``points_likely`` / ``points_undefined`` (PointCloud2 in the scan frame, for RViz).
+
+Private parameters (defaults: ``config/leg_classifier.yaml``, preset ``thesis``):
+  ~classifier/preset (str, "thesis"), ~classifier/template/{mu_r, sigma_r, norm_factor, likely_sigmas,
+  undefined_sigmas}, ~classifier/grouping/{mode, min_distance, min_points, adaptive_base,
+  adaptive_factor, split_on_invalid}, ~classifier/circle_fit ("thesis"|"circumcircle"|"least_squares").
+"""
+from __future__ import annotations
+
+import rospy
+from sensor_msgs.msg import LaserScan, PointCloud2
+
+from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.ros.laser import ScanError, scan_to_arrays, scan_with_ranges, xy_to_pointcloud2
+from social_active_perception.ros.params import ParamReader
+
+
+class LegClassifierNode:
+    def __init__(self) -> None:
+        params = ParamReader()
+        self.params = lc.ClassifierParams.from_dict(params.get_tree("classifier"))
+        params.used["classifier(effective)"] = {
+            "template": dict(self.params.template.__dict__),
+            "grouping": dict(self.params.grouping.__dict__),
+            "circle_fit": self.params.circle_fit,
+        }
+        params.log(rospy.get_name())
+        self.pub_likely = rospy.Publisher("scan_likely", LaserScan, queue_size=1)
+        self.pub_undefined = rospy.Publisher("scan_undefined", LaserScan, queue_size=1)
+        self.pub_points_likely = rospy.Publisher("points_likely", PointCloud2, queue_size=1)
+        self.pub_points_undefined = rospy.Publisher("points_undefined", PointCloud2, queue_size=1)
+        self.sub = rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=2**22)
+
+    def on_scan(self, msg: LaserScan) -> None:
+        pubs = (self.pub_likely, self.pub_undefined, self.pub_points_likely, self.pub_points_undefined)
+        if not any(p.get_num_connections() for p in pubs):
+            return  # nobody listens
+        try:
+            scan = scan_to_arrays(msg)
+        except ScanError as e:
+            rospy.logwarn_throttle(5.0, "%s: dropping unusable scan: %s" % (rospy.get_name(), e))
+            return
+        if scan.length_mismatch:
+            rospy.logwarn_throttle(
+                30.0, "%s: %d ranges disagree with the scan's angles; using angle_min + i * increment"
+                % (rospy.get_name(), len(scan.ranges))
+            )
+        out = lc.classify_scan(
+            scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max, self.params
+        )
+        self.pub_likely.publish(scan_with_ranges(msg, out.likely_ranges))
+        self.pub_undefined.publish(scan_with_ranges(msg, out.undefined_ranges))
+        if self.pub_points_likely.get_num_connections():
+            self.pub_points_likely.publish(xy_to_pointcloud2(msg.header, out.points_of(lc.LABEL_LIKELY)))
+        if self.pub_points_undefined.get_num_connections():
+            self.pub_points_undefined.publish(xy_to_pointcloud2(msg.header, out.points_of(lc.LABEL_UNDEFINED)))
+
+
+def main() -> None:
+    rospy.init_node("leg_classifier")
+    try:
+        LegClassifierNode()
+    except (KeyError, ValueError) as e:
+        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
+        raise SystemExit(2) from None
+    rospy.spin()

@@ -1,0 +1,36 @@
+"""Reading node parameters once, from private (~) names, and logging the effective configuration."""
+from __future__ import annotations
+
+from typing import Any, Dict
+
+import rospy
+import yaml
+
+REQUIRED = object()
+"""Marker default: the parameter has no default and its absence is an error."""
+
+
+class ParamReader:
+    """Reads ``~name`` parameters with defaults and remembers what was used, for the start-up log."""
+
+    def __init__(self) -> None:
+        self.used: Dict[str, Any] = {}
+
+    def get(self, name: str, default: Any = REQUIRED) -> Any:
+        key = "~" + name
+        if default is REQUIRED and not rospy.has_param(key):
+            raise KeyError("required parameter %s is not set" % rospy.resolve_name(key))
+        value = rospy.get_param(key) if default is REQUIRED else rospy.get_param(key, default)
+        self.used[name] = value
+        return value
+
+    def get_tree(self, name: str) -> Dict[str, Any]:
+        """A private namespace (e.g. ``~classifier``) as a dict ({} when absent)."""
+        value = rospy.get_param("~" + name, {})
+        if not isinstance(value, dict):
+            raise ValueError("parameter %s must be a mapping" % rospy.resolve_name("~" + name))
+        self.used[name] = value
+        return value
+
+    def log(self, node: str) -> None:
+        rospy.loginfo("%s configuration:\n%s", node, yaml.safe_dump(self.used, sort_keys=True).rstrip())
