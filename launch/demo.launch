@@ -19,6 +19,6 @@
         args="--quiet --rate=$(arg rate) --delay=2 $(arg bag) --topics $(arg bag_scan_topic)">
     <remap from="$(arg bag_scan_topic)" to="scan_raw"/>
   </node>
-  <node if="$(eval source == 'synthetic')" pkg="social_active_perception" type="synthetic_scan_publisher.py"
+  <node if="$(eval source == 'synthetic')" pkg="social_active_perception" type="synthetic_scan_node"
         name="synthetic_scan_publisher"/>
 </launch>

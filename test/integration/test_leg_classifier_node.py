@@ -12,9 +12,17 @@ import numpy as np
 import rospy
 import rostest
 from sensor_msgs.msg import LaserScan, PointCloud2
-from synthetic_scan_publisher import ANGLE_INC, ANGLE_MIN, LEG, POLE, N, make_scan, synthetic_ranges
 
 from social_active_perception.ros.laser import pointcloud2_to_xy
+from social_active_perception.ros.synthetic_scan import (
+    ANGLE_INC,
+    ANGLE_MIN,
+    LEG,
+    POLE,
+    N,
+    make_scan,
+    synthetic_ranges,
+)
 
 PKG = "social_active_perception"
 

@@ -1,5 +1,4 @@
-#!/usr/bin/env python3
-"""Test helper: publishes a fixed synthetic TIAGo scan (Listing 5.1 geometry) on ``scan_raw``.
+"""Synthetic scan source (demo fallback and tests): publishes a fixed synthetic TIAGo scan (Listing 5.1 geometry) on ``scan_raw``.
 
 The scene (frame base_laser_link): a leg (r = 0.06 m) at (1.0, 0.0), a thin pole (r = 0.02 m) at
 (1.0, 0.5), a wall at x = 4 m. Rate ~rate (Hz, default 10).
@@ -58,5 +57,3 @@ def main() -> None:
             break
 
 
-if __name__ == "__main__":
-    main()
