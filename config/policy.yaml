@@ -1,0 +1,79 @@
+# Deterministic active-perception policy (thesis 5.5-5.6). Loaded by
+# social_active_perception.policy.config.load_policy_config(); every key is a PolicyConfig field.
+# Units SI (metres). Points, detections and goals are in the global frame (map).
+
+# Named preset: its keys (under presets:) are applied over the shared keys of this file.
+preset: thesis_examples
+presets:
+  thesis_examples:            # worked examples of 5.6.3
+    approach_distance: 1.2    # goal distance from the group mean (footnote 11)
+    scan_distance: 0.5        # SCANNING random step (footnote 12)
+    feasible_goals: false
+  table_5_23:                 # the experiments' parameters (Table 5.23)
+    approach_distance: 3.6    # distance_robot_group
+    scan_distance: 1.0        # distance_random_step
+    feasible_goals: false
+  social:                     # Table 5.23 + map-aware goals (future work 7.2)
+    approach_distance: 3.6
+    scan_distance: 1.0
+    feasible_goals: true
+
+# DANGER (find people in the least time) or DISCOVER (find as many as possible), 5.6.1.
+scenario: DISCOVER
+
+# Action priorities a_P = [GO LIKELY, GO UNDEFINED, SCANNING], Eq 5.8.
+priorities:
+  DANGER: [1.0, 0.5, 0.1]
+  DISCOVER: [0.5, 1.0, 0.1]
+
+# Reward weight matrices (Eq 5.22): row 1 [dp, common, new] when dp > 0,
+# row 2 [dp, common, lost] when dp <= 0. DISCOVER Eq 5.23, DANGER Eq 5.24, UNWEIGHTED Eq 5.19.
+reward_weights:
+  DISCOVER: [[1.0, 0.5, 2.0], [1.0, 0.5, -0.5]]
+  DANGER: [[1.0, 1.0, 2.0], [1.0, 1.0, -2.0]]
+  UNWEIGHTED: [[1.0, 1.0, 1.0], [1.0, 1.0, -1.0]]
+
+# Group utility: "joined" = Eq 5.12 e^x/d^2 + ln(x + eps) (the thesis' final choice),
+# "piecewise" = Eq 5.11 with the threshold of footnote 10.
+utility_form: joined
+epsilon: 1.0e-15            # footnote 9
+piecewise_threshold: 0.5    # footnote 10 (eps < t < 1)
+# Not in the thesis: d is clamped to at least this (the laser range_min) so that a group on
+# the robot gives a finite utility instead of e^x / 0.
+min_group_distance: 0.05
+
+# Ward agglomerative clustering (5.5); groups are not merged at >= 2.4 m (2 x Hall 1.2 m).
+distance_threshold: 2.4     # Table 5.23 distance_clustering
+clustering_backend: sklearn # sklearn (thesis) | scipy (same partition, faster)
+
+# ID assignment / memory list (5.6.1). Not given by the thesis: a point keeps a known ID when
+# it is found within this radius (Hall intimate radius 0.45 m, the assumption of Eq 5.9).
+association_radius: 0.45
+update_positions: true        # known IDs follow their last matched position
+first_id: 0                   # the first integer assigned
+# The chosen group's points enter the memory list when the action ends; also when the
+# navigation failed (true), so that an unreachable group is not chosen for ever.
+mark_visited_on_failure: true
+
+# Reward (5.6.4): detections of consecutive steps within this radius are the same person
+# (one-to-one Hungarian matching). Not given by the thesis.
+match_radius: 0.5
+
+# Action execution (5.6.2-5.6.3); approach_distance and scan_distance come from the preset.
+scan_mode: circle           # circle: exactly scan_distance away; box: uniform in [-d, d] per axis
+
+# Beyond the thesis (7.2): goals on rings around the group / random scan poses are kept only
+# when free on the map (inflated by the robot radius), reachable from the robot (flood fill)
+# and outside everyone's personal space (feasible_goals, from the preset). Needs a map
+# (DeterministicPolicy.set_map); without one only the personal space is checked.
+personal_space_radius: 1.2          # Hall personal space
+personal_space_includes_group: true # the chosen group's points count as people too
+robot_radius: 0.275                 # TIAGo base
+unknown_is_occupied: true           # unknown map cells (-1) are not goal candidates
+n_angles: 36                        # candidates per ring (every 10 degrees)
+ring_step: 0.5                      # rings at approach_distance + k * ring_step ...
+n_rings: 4                          # ... for k = 0..n_rings-1
+scan_samples: 32                    # random scanning candidates tried
+
+# Seed of the numpy Generator used for SCANNING (when no Generator is passed).
+seed: 0

@@ -1,0 +1,157 @@
+"""Occupancy grid in numpy, robot-radius inflation and reachability (flood fill).
+
+Shared by the policy (goal feasibility, thesis 7.2 future work) and the navigation part (global
+planner). ROS-free: ``nav_msgs/OccupancyGrid`` is converted in ``social_active_perception.ros``.
+
+Conventions follow ``nav_msgs/OccupancyGrid`` (frame ``map``):
+
+* ``data`` is an ``int8`` array of shape ``(height, width)``; ``data[row, col]`` is the cell whose
+  lower-left corner is at ``origin + (col, row) * resolution``; values ``-1`` unknown, ``0`` free,
+  ``100`` occupied (``0..100`` occupancy probability in percent).
+* ``origin`` is the ``(x, y)`` of the lower-left corner of cell ``(0, 0)`` in metres; the map is
+  axis aligned (origin yaw 0, what ``map_server`` and gmapping publish).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Tuple
+
+import numpy as np
+from scipy import ndimage
+
+OCCUPIED_THRESHOLD = 50
+"""Cells with occupancy >= this value (percent) are obstacles."""
+
+
+@dataclass(frozen=True)
+class OccupancyGrid:
+    """A 2D occupancy grid in the ``map`` frame (see module docstring for conventions)."""
+
+    data: np.ndarray
+    resolution: float
+    origin: Tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        data = np.asarray(self.data)
+        if data.ndim != 2:
+            raise ValueError("OccupancyGrid.data must be 2D (height, width), got shape %s" % (data.shape,))
+        if not (np.isfinite(self.resolution) and self.resolution > 0):
+            raise ValueError("OccupancyGrid.resolution must be > 0, got %r" % (self.resolution,))
+        object.__setattr__(self, "data", data.astype(np.int8, copy=False))
+        object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
+
+    @classmethod
+    def from_flat(cls, data, width: int, height: int, resolution: float, origin_x: float = 0.0,
+                  origin_y: float = 0.0) -> OccupancyGrid:
+        """Build from the row-major flat list of ``nav_msgs/OccupancyGrid.data``."""
+        arr = np.asarray(data, dtype=np.int8)
+        if arr.size != int(width) * int(height):
+            raise ValueError("flat grid has %d cells, expected %d x %d" % (arr.size, width, height))
+        return cls(arr.reshape(int(height), int(width)), float(resolution), (origin_x, origin_y))
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        return (int(self.data.shape[0]), int(self.data.shape[1]))
+
+    def world_to_cell(self, xy) -> Tuple[np.ndarray, np.ndarray]:
+        """``(rows, cols)`` integer indices of world points ``xy`` (N, 2); may be out of bounds."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        cols = np.floor((p[:, 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        rows = np.floor((p[:, 1] - self.origin[1]) / self.resolution).astype(np.int64)
+        return rows, cols
+
+    def cell_to_world(self, rows, cols) -> np.ndarray:
+        """World ``(x, y)`` of cell centres, shape (N, 2)."""
+        r = np.asarray(rows, dtype=float).reshape(-1)
+        c = np.asarray(cols, dtype=float).reshape(-1)
+        return np.stack([self.origin[0] + (c + 0.5) * self.resolution,
+                         self.origin[1] + (r + 0.5) * self.resolution], axis=1)
+
+    def in_bounds(self, rows, cols) -> np.ndarray:
+        h, w = self.shape
+        rows = np.asarray(rows)
+        cols = np.asarray(cols)
+        return (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+
+    def occupied_mask(self, threshold: int = OCCUPIED_THRESHOLD, unknown_is_occupied: bool = True) -> np.ndarray:
+        """Boolean (height, width) obstacle mask; unknown (-1) cells count as obstacles by default."""
+        occ = self.data >= threshold
+        if unknown_is_occupied:
+            occ = occ | (self.data < 0)
+        return occ
+
+
+def inflate(occupied: np.ndarray, radius: float, resolution: float) -> np.ndarray:
+    """Cells whose centre is within ``radius`` metres of an obstacle cell centre (and the obstacles).
+
+    Vectorised with a Euclidean distance transform, i.e. a disc-shaped dilation.
+    """
+    occupied = np.asarray(occupied, dtype=bool)
+    if radius <= 0 or not occupied.any():
+        return occupied.copy()
+    dist = ndimage.distance_transform_edt(~occupied) * resolution
+    return occupied | (dist <= radius)
+
+
+@dataclass
+class NavigableMap:
+    """An occupancy grid inflated by the robot radius, with its free-space connected components.
+
+    Build once per map (the map is latched); the queries are then O(1) per point.
+    ``robot_radius`` defaults to the TIAGo base radius (0.275 m).
+    """
+
+    grid: OccupancyGrid
+    robot_radius: float = 0.275
+    unknown_is_occupied: bool = True
+    connectivity: int = 8
+    blocked: np.ndarray = field(init=False, repr=False)
+    components: np.ndarray = field(init=False, repr=False)
+    _nearest_free: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.connectivity not in (4, 8):
+            raise ValueError("connectivity must be 4 or 8, got %r" % (self.connectivity,))
+        occ = self.grid.occupied_mask(unknown_is_occupied=self.unknown_is_occupied)
+        self.blocked = inflate(occ, self.robot_radius, self.grid.resolution)
+        structure = ndimage.generate_binary_structure(2, 1 if self.connectivity == 4 else 2)
+        # Flood fill of every free region at once: label 0 = blocked, 1..K = connected free regions.
+        self.components, _ = ndimage.label(~self.blocked, structure=structure)
+        if self.blocked.all():
+            self._nearest_free = np.zeros((2,) + self.blocked.shape, dtype=np.int64) - 1
+        else:
+            # For every cell, the index of the nearest free cell (itself when free).
+            _, idx = ndimage.distance_transform_edt(self.blocked, return_indices=True)
+            self._nearest_free = idx
+
+    def is_free(self, xy) -> np.ndarray:
+        """True where the point is inside the map and not within the inflated obstacles."""
+        rows, cols = self.grid.world_to_cell(xy)
+        ok = self.grid.in_bounds(rows, cols)
+        out = np.zeros(rows.shape, dtype=bool)
+        out[ok] = ~self.blocked[rows[ok], cols[ok]]
+        return out
+
+    def robot_component(self, robot_xy) -> int:
+        """Label of the free region the robot is in (0 when the robot is off the map / no free cell).
+
+        When the robot's own cell is inside the inflation (it stands close to a wall, or on a
+        discretisation edge), the nearest free cell is used: that is where a planner would start.
+        """
+        rows, cols = self.grid.world_to_cell(np.asarray(robot_xy, dtype=float).reshape(1, 2))
+        if not self.grid.in_bounds(rows, cols)[0] or self._nearest_free[0, 0, 0] < 0:
+            return 0
+        r, c = int(rows[0]), int(cols[0])
+        r2, c2 = int(self._nearest_free[0, r, c]), int(self._nearest_free[1, r, c])
+        return int(self.components[r2, c2])
+
+    def reachable(self, robot_xy, xy) -> np.ndarray:
+        """True where the point is free and connected to the robot through free (inflated) space."""
+        comp = self.robot_component(robot_xy)
+        rows, cols = self.grid.world_to_cell(xy)
+        ok = self.grid.in_bounds(rows, cols)
+        out = np.zeros(rows.shape, dtype=bool)
+        if comp == 0:
+            return out
+        out[ok] = self.components[rows[ok], cols[ok]] == comp
+        return out
