@@ -122,7 +122,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--source", choices=["auto", "bag", "synthetic"], default="auto",
                     help="scan source (auto: the real demo bag when ../shared/data is there)")
     ap.add_argument("--rate", type=float, default=4.0, help="bag playback speed factor (default 4)")
-    ap.add_argument("--duration", type=float, default=60.0, help="max wall-clock seconds of the run (default 60)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="max wall-clock seconds of the run (default: 60 for the bag, 15 for the synthetic scan)")
     ap.add_argument("--preset", default="thesis", help="leg classifier preset: thesis | adaptive")
     ap.add_argument("--out", default=None, help="output folder (default runs/<timestamp>)")
     args = ap.parse_args(argv)
@@ -137,6 +138,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         print("[demo] ERROR: %s not found (set SAP_SHARED_DATA or use --source synthetic)" % bag, file=sys.stderr)
         return 2
 
+    if args.duration is None:
+        args.duration = 60.0 if source == "bag" else 15.0
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port, ROS_HOSTNAME="127.0.0.1")
     env.pop("ROS_IP", None)
