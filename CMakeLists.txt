@@ -17,6 +17,11 @@ add_message_files(FILES
   SimPerson.msg
   SimPeople.msg
 )
+add_service_files(FILES
+  ResetSim.srv
+  Teleport.srv
+  StepSim.srv
+)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
