@@ -1,0 +1,300 @@
+"""Readers of the real 2D-LiDAR bags in ``../shared/data/real`` (ROS 1 bags, read with rosbags).
+
+No ROS install needed. Message types missing from rosbags' Noetic type store (e.g.
+``leg_tracker/Person``) are registered from the definition stored in the bag's connection record.
+
+Label formats found in the bags (see ``../shared/data/README.md``):
+
+- ``leg_tracker_benchmarks/general_tracking_moving_1.bag.zip`` (**evaluation only**, never train on
+  it): ``/scan`` LaserScan (frame ``left_laser``, 768 beams, -2.3562 .. +2.3501 rad, increment
+  0.0061359 rad, range 0.03-11 m; 873 scans, each with ~280 inf, ~15 NaN, 36 zero ranges) and
+  ``/ground_truth_people_tracks`` ``leg_tracker/Person`` (``geometry_msgs/Pose pose``,
+  ``uint32 id``, no header): one message per annotated person (153 in 123 scans, ids 1-6 and
+  1000-1006), position in the laser frame. Each is written at the bag-time midpoint between its
+  scan and the next, so it belongs to the latest scan whose *bag time* precedes it
+  (``assign="latest_before"``). Annotated bearings: -80 .. +12 deg (:data:`EVAL_FOV_DEG`); scans
+  without an annotation there contain nobody there.
+- ``leg_tracker_training/positive_*_extracted.bag``: strictly alternating
+  ``/leg_cluster_positions`` PoseArray (header stamp 0, frame ``right_laser``) then its
+  ``/training_scan`` LaserScan (same 768-beam layout): the k-th PoseArray labels the k-th scan
+  (``assign="order"``). Poses are the centroids of *leg* clusters (1-4 per scan, 0.1-5 m),
+  within ~1 cm of the scan points; not person centres (see :func:`legs_to_people`).
+- ``leg_tracker_training/negative_2.bag``: ``/left_scan``, ``/right_scan``, ``/rear_scan``
+  (768 beams), nobody present: every scan is a negative.
+- ``leg_tracker_training/demo_stationary_simple_environment.bag``: ``/scan`` (512 beams,
+  -pi/2 .. +1.5647 rad, range_max 5.6 m), unlabelled.
+
+All positions are metres in the scan's own frame; angles radians. Ranges are returned raw (inf,
+NaN, 0 kept) -- sanitise with :func:`.cutouts.sanitize_ranges`.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .cutouts import scan_angles
+
+EVAL_BAG = os.path.join("leg_tracker_benchmarks", "general_tracking_moving_1.bag.zip")
+"""Hand-annotated evaluation bag (relative to ``<data root>/real``). Evaluation only."""
+EVAL_SCAN_TOPIC = "/scan"
+EVAL_GT_TOPIC = "/ground_truth_people_tracks"
+EVAL_FOV_DEG = (-80.0, 12.0)
+"""Bearing window (deg) annotated in general_tracking_moving_1 (restrict detections and GT)."""
+POSITIVE_BAGS = tuple("positive_%d_extracted.bag" % i for i in (1, 2, 3, 4, 6, 7))
+POSITIVE_SCAN_TOPIC = "/training_scan"
+POSITIVE_LABEL_TOPIC = "/leg_cluster_positions"
+NEGATIVE_BAG = "negative_2.bag"
+NEGATIVE_SCAN_TOPICS = ("/left_scan", "/right_scan", "/rear_scan")
+UNLABELLED_BAG = "demo_stationary_simple_environment.bag"
+UNLABELLED_SCAN_TOPIC = "/scan"
+TRAINING_DIR = "leg_tracker_training"
+
+
+@dataclass
+class Scan:
+    """One sensor_msgs/LaserScan (raw ranges), with its header stamp and bag time (s)."""
+
+    stamp: float
+    bag_time: float
+    frame_id: str
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    ranges: np.ndarray
+    topic: str = ""
+
+    @property
+    def angles(self) -> np.ndarray:
+        return scan_angles(self.angle_min, self.angle_increment, len(self.ranges))
+
+
+@dataclass
+class LabelledScan:
+    """A scan with positions (M, 2) in its frame (people or legs, see the reader) and ids (M,)."""
+
+    scan: Scan
+    xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+def default_data_root() -> str:
+    """``$SAP_SHARED_DATA`` or ``<repo>/../shared/data``."""
+    from social_active_perception.io_utils import PACKAGE_ROOT
+
+    return os.path.abspath(os.environ.get("SAP_SHARED_DATA", os.path.join(PACKAGE_ROOT, "..", "shared", "data")))
+
+
+def real_path(*parts: str, root: Optional[str] = None) -> str:
+    """Path under ``<data root>/real``."""
+    return os.path.join(root or default_data_root(), "real", *parts)
+
+
+def training_bags(root: Optional[str] = None) -> Dict[str, List[str]]:
+    """Existing training bags: ``{"positive": [...], "negative": [...], "unlabelled": [...]}``.
+
+    Never lists the evaluation bag.
+    """
+    d = real_path(TRAINING_DIR, root=root)
+    out = {
+        "positive": [os.path.join(d, b) for b in POSITIVE_BAGS],
+        "negative": [os.path.join(d, NEGATIVE_BAG)],
+        "unlabelled": [os.path.join(d, UNLABELLED_BAG)],
+    }
+    return {k: [p for p in v if os.path.isfile(p)] for k, v in out.items()}
+
+
+@contextlib.contextmanager
+def bag_file(path: str, tmp_dir: Optional[str] = None) -> Iterator[str]:
+    """Yield a readable ``.bag`` path; a ``.zip`` is extracted to a temporary folder, removed after."""
+    if not str(path).endswith(".zip"):
+        yield str(path)
+        return
+    tmp = tempfile.mkdtemp(prefix="sap-bag-", dir=tmp_dir)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = [n for n in zf.namelist() if n.endswith(".bag") and not n.startswith("__MACOSX")]
+            if not names:
+                raise ValueError("%s holds no .bag file" % path)
+            zf.extract(names[0], tmp)
+        yield os.path.join(tmp, names[0])
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _typestore(reader: Any) -> Any:
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    for c in reader.connections:
+        if c.msgtype not in store.types:
+            text = getattr(c.msgdef, "data", c.msgdef)
+            store.register(get_types_from_msg(text, c.msgtype))
+    return store
+
+
+def _stamp(header: Any) -> float:
+    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+
+
+def _to_scan(msg: Any, bag_time_ns: int, topic: str) -> Scan:
+    return Scan(
+        stamp=_stamp(msg.header),
+        bag_time=1e-9 * bag_time_ns,
+        frame_id=str(msg.header.frame_id),
+        angle_min=float(msg.angle_min),
+        angle_increment=float(msg.angle_increment),
+        range_min=float(msg.range_min),
+        range_max=float(msg.range_max),
+        ranges=np.asarray(msg.ranges, dtype=np.float32).copy(),
+        topic=topic,
+    )
+
+
+def bag_topics(path: str) -> Dict[str, Tuple[str, int]]:
+    """``{topic: (msgtype, count)}`` of a bag (``.zip`` accepted)."""
+    from rosbags.rosbag1 import Reader
+
+    with bag_file(path) as bag, Reader(Path(bag)) as reader:
+        out: Dict[str, Tuple[str, int]] = {}
+        for c in reader.connections:
+            t, n = out.get(c.topic, (c.msgtype, 0))
+            out[c.topic] = (t, n + int(c.msgcount))
+        return out
+
+
+def _read(path: str, topics: Sequence[str]) -> List[Tuple[str, int, str, Any]]:
+    """All messages of ``topics`` in bag-time order: (topic, bag time ns, msgtype, message)."""
+    from rosbags.rosbag1 import Reader
+
+    with bag_file(path) as bag, Reader(Path(bag)) as reader:
+        store = _typestore(reader)
+        conns = [c for c in reader.connections if c.topic in set(topics)]
+        missing = set(topics) - {c.topic for c in conns}
+        if missing:
+            raise KeyError("%s: no topic %s (has %s)" % (path, sorted(missing), sorted({c.topic for c in reader.connections})))
+        return [
+            (c.topic, int(t), c.msgtype, store.deserialize_ros1(raw, c.msgtype))
+            for c, t, raw in reader.messages(connections=conns)
+        ]
+
+
+def read_scans(path: str, topics: Any = "/scan") -> List[Scan]:
+    """LaserScans of one topic or several (interleaved by bag time)."""
+    topics = [topics] if isinstance(topics, str) else list(topics)
+    return [_to_scan(m, t, topic) for topic, t, _, m in _read(path, topics)]
+
+
+def _positions(msg: Any, msgtype: str) -> Tuple[np.ndarray, np.ndarray]:
+    """(xy (M, 2), ids (M,)) of a PoseArray / Person / PersonArray-like message."""
+    if hasattr(msg, "poses"):
+        xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=np.float64).reshape(-1, 2)
+        return xy, np.full(len(xy), -1, dtype=np.int64)
+    if hasattr(msg, "people"):
+        xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.people], dtype=np.float64).reshape(-1, 2)
+        ids = np.array([int(getattr(p, "id", -1)) for p in msg.people], dtype=np.int64)
+        return xy, ids
+    if hasattr(msg, "pose"):
+        return (
+            np.array([[msg.pose.position.x, msg.pose.position.y]], dtype=np.float64),
+            np.array([int(getattr(msg, "id", -1))], dtype=np.int64),
+        )
+    raise TypeError("%s carries no positions (poses / people / pose)" % msgtype)
+
+
+def read_labelled(path: str, scan_topic: str, label_topic: str, assign: str = "latest_before") -> List[LabelledScan]:
+    """Every scan of ``scan_topic`` with the positions of ``label_topic`` assigned to it.
+
+    Label messages: geometry_msgs/PoseArray (all positions of one scan), or one-person messages
+    with a ``pose`` (e.g. leg_tracker/Person, several per scan), or ``people[]`` arrays.
+    ``assign``:
+
+    - ``"latest_before"``: a label belongs to the latest scan whose bag time is <= the label's bag
+      time (general_tracking_moving_1); labels before the first scan are dropped.
+    - ``"order"``: the k-th label message belongs to the k-th scan (positive_*_extracted).
+    - ``"nearest_stamp"``: the scan whose header stamp is nearest the label's header stamp.
+
+    Scans without a label get empty arrays.
+    """
+    if assign not in ("latest_before", "order", "nearest_stamp"):
+        raise ValueError("assign must be latest_before, order or nearest_stamp")
+    msgs = _read(path, [scan_topic, label_topic])
+    scans = [_to_scan(m, t, topic) for topic, t, _, m in msgs if topic == scan_topic]
+    labels = [(t, mt, m) for topic, t, mt, m in msgs if topic == label_topic]
+    xy_lists: List[List[np.ndarray]] = [[] for _ in scans]
+    id_lists: List[List[np.ndarray]] = [[] for _ in scans]
+    if scans and labels:
+        bag_t = np.array([s.bag_time for s in scans])
+        stamps = np.array([s.stamp for s in scans])
+        for k, (t, mt, m) in enumerate(labels):
+            if assign == "order":
+                i = k
+            elif assign == "latest_before":
+                i = int(np.searchsorted(bag_t, 1e-9 * t, side="right")) - 1
+            else:
+                i = int(np.argmin(np.abs(stamps - _stamp(m.header))))
+            if not 0 <= i < len(scans):
+                continue
+            xy, ids = _positions(m, mt)
+            xy_lists[i].append(xy)
+            id_lists[i].append(ids)
+    out = []
+    for s, xs, ids in zip(scans, xy_lists, id_lists):
+        xy = np.concatenate(xs, axis=0) if xs else np.zeros((0, 2))
+        ii = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
+        out.append(LabelledScan(s, xy, ii))
+    return out
+
+
+def read_positive(path: str) -> List[LabelledScan]:
+    """A ``positive_*_extracted.bag``: scans with their *leg* positions (``xy``, ids = -1)."""
+    return read_labelled(path, POSITIVE_SCAN_TOPIC, POSITIVE_LABEL_TOPIC, assign="order")
+
+
+def read_negative(path: str, topics: Sequence[str] = NEGATIVE_SCAN_TOPICS) -> List[LabelledScan]:
+    """``negative_2.bag``: scans of the three lasers, none with a person."""
+    return [LabelledScan(s) for s in read_scans(path, list(topics))]
+
+
+def read_evaluation(root: Optional[str] = None, path: Optional[str] = None) -> List[LabelledScan]:
+    """general_tracking_moving_1 (unzipped to a temporary folder): all 873 scans + GT people.
+
+    **Evaluation only.** Restrict detections and GT to :data:`EVAL_FOV_DEG`
+    (:func:`.metrics.bearing_mask`).
+    """
+    return read_labelled(path or real_path(EVAL_BAG, root=root), EVAL_SCAN_TOPIC, EVAL_GT_TOPIC, assign="latest_before")
+
+
+def legs_to_people(legs_xy: Any, max_leg_distance: float = 0.6) -> np.ndarray:
+    """Person centres from leg positions (M, 2): greedy pairing of mutually closest legs.
+
+    Legs closer than ``max_leg_distance`` are paired (closest pairs first) and replaced by their
+    midpoint; an unpaired leg is a person on its own (the other leg occluded). A heuristic for
+    training targets from the leg-labelled bags; loops over legs (a handful per scan).
+    """
+    legs = np.asarray(legs_xy, dtype=np.float64).reshape(-1, 2)
+    m = len(legs)
+    if m < 2:
+        return legs.copy()
+    d = np.hypot(legs[:, None, 0] - legs[None, :, 0], legs[:, None, 1] - legs[None, :, 1])
+    d[np.tril_indices(m)] = np.inf
+    used = np.zeros(m, dtype=bool)
+    people = []
+    for flat in np.argsort(d, axis=None):
+        i, j = divmod(int(flat), m)
+        if not np.isfinite(d[i, j]) or d[i, j] > max_leg_distance:
+            break
+        if used[i] or used[j]:
+            continue
+        used[i] = used[j] = True
+        people.append(0.5 * (legs[i] + legs[j]))
+    people.extend(legs[~used])
+    return np.asarray(people, dtype=np.float64).reshape(-1, 2)
