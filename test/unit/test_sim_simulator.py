@@ -117,7 +117,7 @@ def test_bag_round_trip(tmp_path):
     odom = last["/mobile_base_controller/odom"]
     assert odom.child_frame_id == "base_footprint" and odom.twist.twist.linear.x == pytest.approx(0.3)
     assert chain[:2] == pytest.approx(sim.robot_pose[:2], abs=0.05)  # last tf is one step before the end
-    assert last["/map"].info.width == sim.occupancy_grid().width
+    assert last["/map"].info.width == sim.occupancy_grid().shape[1]
 
 
 def test_plot_world_writes_png(tmp_path):

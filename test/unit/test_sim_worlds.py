@@ -161,8 +161,8 @@ def test_rasterize_known_geometry():
                          "obstacles": [{"kind": "pole", "center": [3.05, 0.05]},
                                        {"kind": "box", "center": [0.5, -0.5], "size": [0.4, 0.2]}]})
     g = rasterize(w, 0.1)
-    assert g.data.dtype == np.int8 and (g.height, g.width) == (40, 50)
-    np.testing.assert_array_equal(g.origin, [-1.0, -1.0, 0.0])
+    assert g.data.dtype == np.int8 and g.shape == (40, 50)
+    assert g.origin == (-1.0, -1.0)
     row = int((1.0 + 1.0) / 0.1)  # y = 1.0 lies on the border of rows 19/20; the wall marks row 20
     assert np.all(g.data[row, 10:30] == 100) and np.all(g.data[row, 31:] == 0)
     assert g.data[int(1.05 / 0.1), int(4.05 / 0.1)] == 100  # the pole's cell

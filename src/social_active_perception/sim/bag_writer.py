@@ -131,8 +131,8 @@ class BagRecorder:
         self._write(TOPIC_TF_STATIC, T["tf2_msgs/msg/TFMessage"](transforms=[tf]))
         g = self.sim.occupancy_grid()
         info = T["nav_msgs/msg/MapMetaData"](map_load_time=self._stamp(), resolution=float(g.resolution),
-                                             width=g.width, height=g.height,
-                                             origin=self._pose(g.origin[0], g.origin[1], g.origin[2]))
+                                             width=g.shape[1], height=g.shape[0],
+                                             origin=self._pose(g.origin[0], g.origin[1], 0.0))
         msg = T["nav_msgs/msg/OccupancyGrid"](header=self._header("map", TOPIC_MAP), info=info,
                                               data=g.data.reshape(-1).astype(np.int8))
         self._write(TOPIC_MAP, msg)

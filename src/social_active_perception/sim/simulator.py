@@ -25,6 +25,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.navigation.grid import OccupancyGrid
 from social_active_perception.sim.geometry.raycast import point_segment_distance
 from social_active_perception.sim.lidar import Laser, LaserConfig
 from social_active_perception.sim.pedestrians import Pedestrians, SocialForceParams, draw_desired_speeds
@@ -138,26 +139,6 @@ class PeopleState:
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
-
-
-@dataclass
-class OccupancyGrid:
-    """Static world rasterised like nav_msgs/OccupancyGrid: ``data[row, col]``, row = y, col = x.
-
-    Values: 0 free, 100 occupied. ``origin`` = ``[x, y, yaw]`` of cell (0, 0)'s corner in ``map``.
-    """
-
-    data: np.ndarray  # (height, width) int8
-    resolution: float
-    origin: np.ndarray
-
-    @property
-    def width(self) -> int:
-        return int(self.data.shape[1])
-
-    @property
-    def height(self) -> int:
-        return int(self.data.shape[0])
 
 
 @dataclass
@@ -472,4 +453,4 @@ def rasterize(world: World, resolution: float) -> OccupancyGrid:
             inside = (np.abs(lx) <= 0.5 * o.size[0] + 0.5 * res) & (np.abs(ly) <= 0.5 * o.size[1] + 0.5 * res)
         sub = grid[y0:y1, x0:x1]
         sub[inside] = 100
-    return OccupancyGrid(data=grid, resolution=res, origin=np.array([xmin, ymin, 0.0]))
+    return OccupancyGrid(data=grid, resolution=res, origin=(xmin, ymin))
