@@ -14,7 +14,7 @@ Conventions follow ``nav_msgs/OccupancyGrid`` (frame ``map``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy import ndimage
@@ -144,6 +144,17 @@ class NavigableMap:
         r, c = int(rows[0]), int(cols[0])
         r2, c2 = int(self._nearest_free[0, r, c]), int(self._nearest_free[1, r, c])
         return int(self.components[r2, c2])
+
+    def nearest_free_cell(self, xy) -> Optional[Tuple[int, int]]:
+        """``(row, col)`` of the free (inflated-map) cell nearest to the point; ``None`` off the map.
+
+        The point's own cell when it is free; ``None`` also when the map has no free cell.
+        """
+        rows, cols = self.grid.world_to_cell(np.asarray(xy, dtype=float).reshape(1, 2))
+        if not self.grid.in_bounds(rows, cols)[0] or self._nearest_free[0, 0, 0] < 0:
+            return None
+        r, c = int(rows[0]), int(cols[0])
+        return int(self._nearest_free[0, r, c]), int(self._nearest_free[1, r, c])
 
     def reachable(self, robot_xy, xy) -> np.ndarray:
         """True where the point is free and connected to the robot through free (inflated) space."""

@@ -1,0 +1,387 @@
+"""Path follower: pure pursuit to a ``map``-frame path, final in-place rotation, obstacle stop, limits.
+
+Poses are ``[x, y, yaw]`` of ``base_footprint`` in ``map`` (m, rad); commands ``(v, w)`` are the
+``base_footprint`` linear (m/s) and angular (rad/s) velocity, what ``mobile_base_controller/cmd_vel``
+takes. Times are seconds of whatever clock the caller uses (sim time in simulation).
+
+* :class:`VelocityLimits` / :data:`TIAGO_LIMITS`: TIAGo's base limits (v in [-0.2, 1.0] m/s,
+  |w| <= 120 deg/s, 1.0 m/s^2, 120 deg/s^2). :class:`VelocityLimiter` clamps and rate-limits every
+  command; ``nav_server_node`` applies it to everything it publishes, so the limits hold whatever
+  the follower asks. A stop (zero twist at the end of a goal, on cancel or shutdown) is sent as it is.
+* :class:`PathFollower`: FOLLOW (pure pursuit with a speed-adaptive look-ahead, rotate in place
+  when the look-ahead point is more than ``rotate_angle`` off the heading, braking profiles that
+  respect the deceleration limits) -> ROTATE (in place to the goal yaw, once within
+  ``xy_tolerance * approach_fraction`` of the goal) -> SUCCEEDED when within the xy and yaw
+  tolerances and slow enough to stop within one control period without exceeding the limits.
+* Obstacle stop (:func:`obstacle_distance_along_arc`, :func:`obstacle_distance_ahead`): scan
+  points in ``base_footprint``; the forward speed is capped so that the robot can brake
+  ``stop_distance`` before the nearest point swept by the footprint (half width
+  ``footprint_radius + side_margin``) on the arc it is about to drive (straight: the box ahead).
+  Inside the stopping box (front of the footprint + ``stop_distance``) it does not advance:
+  BLOCKED, turning in place towards the look-ahead point if it is off the heading; blocked for
+  longer than ``blocked_timeout`` -> ABORTED_BLOCKED. In-place rotations are never limited (the
+  footprint is a circle).
+* Stuck (moved less than ``stuck_distance`` and turned less than ``stuck_angle`` for
+  ``stuck_timeout`` while not blocked) -> ABORTED_STUCK; total time over ``timeout`` (> 0) ->
+  ABORTED_TIMEOUT.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+
+FOLLOW = "FOLLOW"
+ROTATE = "ROTATE"
+
+ACTIVE = "ACTIVE"
+BLOCKED = "BLOCKED"
+SUCCEEDED = "SUCCEEDED"
+ABORTED_BLOCKED = "ABORTED_BLOCKED"
+ABORTED_STUCK = "ABORTED_STUCK"
+ABORTED_TIMEOUT = "ABORTED_TIMEOUT"
+TERMINAL = (SUCCEEDED, ABORTED_BLOCKED, ABORTED_STUCK, ABORTED_TIMEOUT)
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class VelocityLimits:
+    """Base velocity / acceleration limits (defaults: TIAGo ``mobile_base_controller``)."""
+
+    v_min: float = -0.2
+    v_max: float = 1.0
+    w_max: float = math.radians(120.0)
+    a_max: float = 1.0
+    alpha_max: float = math.radians(120.0)
+
+    def __post_init__(self) -> None:
+        if not (self.v_min <= 0.0 < self.v_max):
+            raise ValueError("need v_min <= 0 < v_max, got [%r, %r]" % (self.v_min, self.v_max))
+        for name in ("w_max", "a_max", "alpha_max"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError("%s must be finite and > 0, got %r" % (name, v))
+
+    @classmethod
+    def from_dict(cls, d) -> VelocityLimits:
+        d = dict(d or {})
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise KeyError("unknown limits parameters: %s" % sorted(unknown))
+        return cls(**{k: float(v) for k, v in d.items()})
+
+
+TIAGO_LIMITS = VelocityLimits()
+"""Named preset: TIAGo base (v in [-0.2, 1.0] m/s, |w| <= 120 deg/s, 1.0 m/s^2, 120 deg/s^2)."""
+
+
+class VelocityLimiter:
+    """Clamps ``(v, w)`` to the limits and rate-limits them against the previous output.
+
+    ``limit(v, w, dt)`` returns the command to send; non-finite inputs count as 0. ``reset()``
+    after a stop (the robot stands, the next ramp starts from 0).
+    """
+
+    def __init__(self, limits: VelocityLimits = TIAGO_LIMITS) -> None:
+        self.limits = limits
+        self.v = 0.0
+        self.w = 0.0
+
+    def reset(self, v: float = 0.0, w: float = 0.0) -> None:
+        lim = self.limits
+        self.v = float(np.clip(v, lim.v_min, lim.v_max))
+        self.w = float(np.clip(w, -lim.w_max, lim.w_max))
+
+    @property
+    def last(self) -> Tuple[float, float]:
+        return self.v, self.w
+
+    def limit(self, v: float, w: float, dt: float) -> Tuple[float, float]:
+        lim = self.limits
+        v = float(v) if math.isfinite(v) else 0.0
+        w = float(w) if math.isfinite(w) else 0.0
+        dt = float(dt) if math.isfinite(dt) and dt > 0 else 0.0
+        v = min(max(v, lim.v_min), lim.v_max)
+        w = min(max(w, -lim.w_max), lim.w_max)
+        dv, dw = lim.a_max * dt, lim.alpha_max * dt
+        v = min(max(v, self.v - dv), self.v + dv)
+        w = min(max(w, self.w - dw), self.w + dw)
+        self.v, self.w = v, w
+        return v, w
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Path follower parameters (``~controller/*`` of ``nav_server_node``; SI units).
+
+    Cruise speeds ``max_vel_x`` / ``max_vel_theta`` stay below the hard limits; ``lookahead`` =
+    clip(``lookahead_time`` * v, ``lookahead_min``, ``lookahead_max``); ``k_v`` (1/s) linear slow-down
+    near the goal; ``k_w`` (1/s) heading gain of in-place rotations; ``decel_fraction`` of the
+    deceleration limits planned for (the rest is headroom for the discrete control period).
+    """
+
+    max_vel_x: float = 0.5
+    max_vel_theta: float = math.radians(90.0)
+    lookahead_min: float = 0.3
+    lookahead_max: float = 1.0
+    lookahead_time: float = 1.5
+    rotate_angle: float = math.radians(50.0)
+    k_v: float = 1.5
+    k_w: float = 2.0
+    decel_fraction: float = 0.6
+    xy_tolerance: float = 0.1
+    yaw_tolerance: float = 0.1
+    approach_fraction: float = 0.5
+    footprint_radius: float = 0.275
+    stop_distance: float = 0.15
+    side_margin: float = 0.02
+    blocked_timeout: float = 5.0
+    stuck_timeout: float = 10.0
+    stuck_distance: float = 0.05
+    stuck_angle: float = 0.1
+    timeout: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, v in self.__dict__.items():
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError("controller %s must be finite and >= 0, got %r" % (name, v))
+        if self.max_vel_x <= 0 or self.max_vel_theta <= 0:
+            raise ValueError("max_vel_x and max_vel_theta must be > 0")
+        if self.lookahead_min <= 0 or self.lookahead_max < self.lookahead_min:
+            raise ValueError("need 0 < lookahead_min <= lookahead_max")
+        if not (0 < self.approach_fraction <= 1) or not (0 < self.decel_fraction <= 1):
+            raise ValueError("approach_fraction and decel_fraction must be in (0, 1]")
+        if self.xy_tolerance <= 0 or self.yaw_tolerance <= 0:
+            raise ValueError("goal tolerances must be > 0")
+
+    @classmethod
+    def from_dict(cls, d) -> FollowerConfig:
+        d = dict(d or {})
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise KeyError("unknown controller parameters: %s" % sorted(unknown))
+        return cls(**{k: float(v) for k, v in d.items()})
+
+
+def obstacle_distance_ahead(points, half_width: float, footprint_radius: float = 0.0) -> float:
+    """Free distance (m) from the front of the footprint to the nearest point in the corridor ahead.
+
+    ``points`` (N, 2) in ``base_footprint`` (x forward); the corridor is ``x > 0, |y| <= half_width``.
+    Non-finite points are ignored; ``inf`` when the corridor is empty. May be negative (a point
+    inside the footprint).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if not len(p):
+        return math.inf
+    x, y = p[:, 0], p[:, 1]
+    m = np.isfinite(x) & np.isfinite(y) & (x > 0.0) & (np.abs(y) <= half_width)
+    if not m.any():
+        return math.inf
+    return float(x[m].min()) - footprint_radius
+
+
+def obstacle_distance_along_arc(points, curvature: float, half_width: float,
+                                footprint_radius: float = 0.0) -> float:
+    """Free arc length (m) from the front of the footprint to the nearest point swept by the robot
+    driving forward on a circle of ``curvature`` (1/m, > 0 = turning left).
+
+    ``points`` (N, 2) in ``base_footprint``. A point is swept when its distance to the arc is within
+    ``half_width`` and it lies ahead along the arc (up to half a turn). ``curvature`` 0 is the
+    straight corridor of :func:`obstacle_distance_ahead` (the stopping box ahead).
+    """
+    k = float(curvature)
+    if abs(k) < 1e-3:
+        return obstacle_distance_ahead(points, half_width, footprint_radius)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if not len(p):
+        return math.inf
+    r = 1.0 / k  # centre of the turn at (0, r)
+    x, y = p[:, 0], p[:, 1]
+    m = np.isfinite(x) & np.isfinite(y)
+    x, y = x[m], y[m]
+    lateral = np.abs(np.hypot(x, y - r) - abs(r))
+    # angle travelled along the circle from the robot to the point's projection, in [0, 2 pi)
+    ang = np.mod(np.arctan2(x, (r - y) * math.copysign(1.0, r)), 2.0 * math.pi)
+    sel = (lateral <= half_width) & (ang <= math.pi) & (x > -footprint_radius)
+    if not sel.any():
+        return math.inf
+    return float((ang[sel] * abs(r)).min()) - footprint_radius
+
+
+@dataclass(frozen=True)
+class FollowerCommand:
+    """One control step: target ``(v, w)`` before the limiter, ``status`` (ACTIVE, BLOCKED or a
+    terminal one), ``phase`` (FOLLOW / ROTATE) and diagnostics."""
+
+    v: float
+    w: float
+    status: str
+    phase: str
+    distance_to_goal: float
+    yaw_error: float
+    obstacle_distance: float = math.inf
+
+    @property
+    def done(self) -> bool:
+        return self.status in TERMINAL
+
+
+class PathFollower:
+    """Follows one path to one goal pose; make a new one per goal.
+
+    ``path`` (K, 2) map-frame polyline from (near) the robot to the goal; ``goal`` ``[x, y, yaw]``.
+    Call :meth:`step` every control period with the current pose and the command sent last
+    (the limiter's output), optionally the scan points in ``base_footprint``.
+    """
+
+    def __init__(self, path, goal, config: Optional[FollowerConfig] = None,
+                 limits: VelocityLimits = TIAGO_LIMITS) -> None:
+        self.config = config if config is not None else FollowerConfig()
+        self.limits = limits
+        g = np.asarray(goal, dtype=float).reshape(-1)
+        if g.size != 3 or not np.isfinite(g).all():
+            raise ValueError("goal must be finite [x, y, yaw], got %s" % (g,))
+        p = np.asarray(path, dtype=float).reshape(-1, 2)
+        if not np.isfinite(p).all():
+            raise ValueError("path has non-finite points")
+        if not len(p) or np.hypot(*(p[-1] - g[:2])) > 1e-9:
+            p = np.vstack([p, g[None, :2]])
+        if len(p) == 1:
+            p = np.vstack([p, p])
+        self.goal = g
+        self.path = p
+        seg = np.diff(p, axis=0)
+        self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
+        self._cum = np.concatenate([[0.0], np.cumsum(self._seg_len)])  # arc length at each vertex
+        self._s = 0.0  # progress (arc length of the robot's projection), never decreases
+        self.phase = FOLLOW
+        self._t0: Optional[float] = None
+        self._t_last: Optional[float] = None
+        self._blocked_since: Optional[float] = None
+        self._stuck_ref: Optional[Tuple[float, np.ndarray]] = None
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def length(self) -> float:
+        return float(self._cum[-1])
+
+    def _project(self, xy: np.ndarray, window: float) -> float:
+        """Arc length of the point of the path nearest to ``xy`` within ``[s, s + window]``."""
+        a = self.path[:-1]
+        d = np.diff(self.path, axis=0)
+        L2 = np.maximum(self._seg_len ** 2, 1e-18)
+        t = np.clip(((xy - a) * d).sum(axis=1) / L2, 0.0, 1.0)
+        s = self._cum[:-1] + t * self._seg_len
+        ok = (self._cum[1:] >= self._s) & (self._cum[:-1] <= self._s + window)
+        s = np.maximum(s, self._s)  # no going back along the path
+        q = self._point_at(s)
+        dist = np.hypot(q[:, 0] - xy[0], q[:, 1] - xy[1])
+        dist[~ok] = np.inf
+        return float(s[int(np.argmin(dist))])
+
+    def _point_at(self, s) -> np.ndarray:
+        s = np.clip(np.asarray(s, dtype=float).reshape(-1), 0.0, self.length)
+        i = np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        t = np.where(self._seg_len[i] > 0, (s - self._cum[i]) / np.maximum(self._seg_len[i], 1e-18), 0.0)
+        return self.path[i] + t[:, None] * (self.path[i + 1] - self.path[i])
+
+    # ------------------------------------------------------------------ control
+    def _rotation(self, err: float) -> float:
+        """In-place rotation rate towards a heading error, with a braking profile."""
+        lim, cfg = self.limits, self.config
+        mag = min(cfg.max_vel_theta, lim.w_max, cfg.k_w * abs(err),
+                  math.sqrt(2.0 * lim.alpha_max * cfg.decel_fraction * abs(err)))
+        return math.copysign(mag, err)
+
+    def step(self, pose, t: float, last_cmd: Tuple[float, float] = (0.0, 0.0),
+             obstacles=None) -> FollowerCommand:
+        """One control step. ``pose`` [x, y, yaw] (map), ``t`` s, ``last_cmd`` the (v, w) sent last,
+        ``obstacles`` (N, 2) points in ``base_footprint`` or ``None`` (no obstacle stop)."""
+        cfg, lim = self.config, self.limits
+        pose = np.asarray(pose, dtype=float).reshape(3)
+        t = float(t)
+        if self._t0 is None:
+            self._t0 = t
+            self._stuck_ref = (t, pose.copy())
+        dt = 0.0 if self._t_last is None else max(0.0, t - self._t_last)
+        self._t_last = t
+        xy = pose[:2]
+        dist_goal = float(np.hypot(*(self.goal[:2] - xy)))
+        yaw_err = wrap_angle(self.goal[2] - pose[2])
+        v_last, w_last = float(last_cmd[0]), float(last_cmd[1])
+
+        if cfg.timeout > 0 and t - self._t0 > cfg.timeout:
+            return FollowerCommand(0.0, 0.0, ABORTED_TIMEOUT, self.phase, dist_goal, yaw_err)
+
+        # Phase changes (not latched: drifting out of the xy tolerance resumes following).
+        if self.phase == FOLLOW and dist_goal <= cfg.xy_tolerance * cfg.approach_fraction:
+            self.phase = ROTATE
+        elif self.phase == ROTATE and dist_goal > cfg.xy_tolerance:
+            self.phase = FOLLOW
+            self._s = self._project(xy, math.inf) if self.length > 0 else 0.0
+
+        free = math.inf
+        if self.phase == ROTATE:
+            v, w = 0.0, self._rotation(yaw_err)
+            settled = abs(v_last) <= lim.a_max * max(dt, 1e-3) + 1e-9 and \
+                abs(w_last) <= lim.alpha_max * max(dt, 1e-3) + 1e-9
+            if abs(yaw_err) <= cfg.yaw_tolerance and settled:
+                return FollowerCommand(0.0, 0.0, SUCCEEDED, ROTATE, dist_goal, yaw_err)
+            status = ACTIVE
+        else:
+            look = float(np.clip(cfg.lookahead_time * max(v_last, 0.0), cfg.lookahead_min, cfg.lookahead_max))
+            self._s = self._project(xy, look + 1.0)
+            remaining = self.length - self._s
+            target = self._point_at(self._s + look)[0] if remaining > look else self.goal[:2]
+            dx, dy = target - xy
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            lx, ly = c * dx + s * dy, -s * dx + c * dy  # target in base_footprint
+            ld = math.hypot(lx, ly)
+            alpha = math.atan2(ly, lx) if ld > 1e-9 else 0.0
+            # Distance still to travel: along the path, but never less than straight to the goal.
+            to_go = max(remaining + math.hypot(*(self._point_at(self._s)[0] - xy)), dist_goal)
+            if abs(alpha) > cfg.rotate_angle:
+                v, w = 0.0, self._rotation(alpha)
+            else:
+                v = min(cfg.max_vel_x, lim.v_max, cfg.k_v * to_go,
+                        math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * to_go))
+                curv = 2.0 * math.sin(alpha) / max(ld, 1e-6)
+                if obstacles is not None:
+                    half = cfg.footprint_radius + cfg.side_margin
+                    free = obstacle_distance_along_arc(obstacles, curv, half, cfg.footprint_radius)
+                    room = free - cfg.stop_distance
+                    v = min(v, math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * room) if room > 0 else 0.0)
+                w_cap = min(cfg.max_vel_theta, lim.w_max)
+                if abs(curv) * v > w_cap:
+                    v = w_cap / abs(curv)
+                w = v * curv
+                if free - cfg.stop_distance <= 0.0:
+                    # Blocked on this arc: turn in place towards the look-ahead point (always safe
+                    # for a circular footprint); facing it, the swept corridor is the straight box.
+                    v, w = 0.0, (self._rotation(alpha) if abs(alpha) > 0.05 else 0.0)
+            status = ACTIVE
+            if free - cfg.stop_distance <= 0.0:
+                status = BLOCKED
+
+        # Blocked / stuck bookkeeping.
+        if status == BLOCKED:
+            if self._blocked_since is None:
+                self._blocked_since = t
+            if t - self._blocked_since > cfg.blocked_timeout:
+                return FollowerCommand(0.0, 0.0, ABORTED_BLOCKED, self.phase, dist_goal, yaw_err, free)
+            self._stuck_ref = (t, pose.copy())  # waiting for an obstacle is not being stuck
+        else:
+            self._blocked_since = None
+            t_ref, p_ref = self._stuck_ref
+            if (np.hypot(*(xy - p_ref[:2])) > cfg.stuck_distance
+                    or abs(wrap_angle(pose[2] - p_ref[2])) > cfg.stuck_angle):
+                self._stuck_ref = (t, pose.copy())
+            elif cfg.stuck_timeout > 0 and t - t_ref > cfg.stuck_timeout:
+                return FollowerCommand(0.0, 0.0, ABORTED_STUCK, self.phase, dist_goal, yaw_err, free)
+        return FollowerCommand(float(v), float(w), status, self.phase, dist_goal, yaw_err, free)

@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""rostest: nav_server_node against fake_diffdrive_robot.py (map with a wall from y = 0 to 4 m at x = 4 m).
+
+Runs in order on one robot: a goal behind the wall SUCCEEDS within tolerance and its plan avoids
+the wall; goals inside an obstacle / off the map / in an unknown frame are ABORTED; a goal in the
+odom frame is transformed; a cancel PREEMPTS and stops the robot; a new goal preempts the old
+one; a scan-only obstacle on the path stops the robot and aborts after the blocked timeout;
+MoveBaseClient returns TIMEOUT for a goal that cannot finish in time (and cancels it).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+import unittest
+
+import actionlib
+import numpy as np
+import rospy
+import rostest
+from actionlib_msgs.msg import GoalStatus
+from geometry_msgs.msg import Pose, PoseArray, Twist
+from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
+from nav_msgs.msg import Odometry, Path
+
+from social_active_perception.ros.grid_msgs import path_from_msg, pose2d_from_pose, quaternion_from_yaw
+from social_active_perception.ros.move_base_client import ABORTED, SUCCEEDED, TIMEOUT, MoveBaseClient
+
+PKG = "social_active_perception"
+XY_TOL, YAW_TOL = 0.1, 0.1
+MAP_ODOM = np.array([0.3, -0.2, 0.1])  # fake robot's map -> odom
+
+
+def wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class Latest:
+    def __init__(self, topic, cls):
+        self.msg = None
+        self.msgs = []
+        self.lock = threading.Lock()
+        rospy.Subscriber(topic, cls, self.cb, queue_size=50)
+
+    def cb(self, msg):
+        with self.lock:
+            self.msg = msg
+            self.msgs.append((time.time(), msg))
+            del self.msgs[:-2000]
+
+    def since(self, t0):
+        with self.lock:
+            return [m for t, m in self.msgs if t >= t0]
+
+    def wait(self, timeout=10.0):
+        deadline = time.time() + timeout
+        while time.time() < deadline and not rospy.is_shutdown():
+            with self.lock:
+                if self.msg is not None:
+                    return self.msg
+            time.sleep(0.05)
+        raise AssertionError("no message within %.1f s" % timeout)
+
+
+def make_goal(x, y, yaw, frame="map"):
+    g = MoveBaseGoal()
+    g.target_pose.header.frame_id = frame
+    g.target_pose.header.stamp = rospy.Time.now()
+    g.target_pose.pose.position.x, g.target_pose.pose.position.y = x, y
+    g.target_pose.pose.orientation = quaternion_from_yaw(yaw)
+    return g
+
+
+class TestNavServer(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("check_nav_server", anonymous=True)
+        cls.truth = Latest("fake/ground_truth", Odometry)
+        cls.cmd = Latest("mobile_base_controller/cmd_vel", Twist)
+        cls.plan = Latest("move_base/plan", Path)
+        cls.feedback = Latest("move_base/feedback", rospy.AnyMsg)
+        cls.obstacles = rospy.Publisher("fake/obstacles", PoseArray, queue_size=1, latch=True)
+        cls.client = MoveBaseClient("move_base", server_timeout=30.0, result_timeout=90.0)
+        assert cls.client.wait_for_server(30.0), "move_base server did not come up"
+        cls.truth.wait(20.0)
+
+    def pose(self):
+        return pose2d_from_pose(self.truth.wait().pose.pose)
+
+    def assert_stopped(self, t_end):
+        time.sleep(0.6)
+        after = self.cmd.since(t_end - 0.05)
+        self.assertTrue(after, "no cmd_vel after the end of the goal")
+        last = after[-1]
+        self.assertEqual((last.linear.x, last.angular.z), (0.0, 0.0))
+        tw = self.truth.wait().twist.twist
+        self.assertEqual((tw.linear.x, tw.angular.z), (0.0, 0.0))
+
+    def test_1_goal_behind_the_wall_succeeds_and_plan_avoids_the_wall(self):
+        t0 = time.time()
+        outcome = self.client.go_to(6.5, 1.0, math.pi / 2)
+        self.assertEqual(outcome, SUCCEEDED, self.client.last_text)
+        p = self.pose()
+        self.assertLessEqual(math.hypot(p[0] - 6.5, p[1] - 1.0), XY_TOL)
+        self.assertLessEqual(abs(wrap(p[2] - math.pi / 2)), YAW_TOL)
+        self.assert_stopped(time.time())
+        plan = path_from_msg(self.plan.wait())
+        self.assertEqual(self.plan.msg.header.frame_id, "map")
+        self.assertLess(math.hypot(*(plan[0, :2] - [1.0, 1.0])), 0.05)
+        self.assertLess(math.hypot(*(plan[-1, :2] - [6.5, 1.0])), 1e-6)
+        # Densify the polyline: no point within the robot radius of the wall (x 3.95-4.05, y <= 4).
+        t = np.linspace(0, 1, 40)[:, None]
+        pts = np.concatenate([a + t * (b - a) for a, b in zip(plan[:-1, :2], plan[1:, :2])])
+        dx = np.maximum(np.abs(pts[:, 0] - 4.0) - 0.05, 0.0)
+        dy = np.maximum(pts[:, 1] - 4.0, 0.0)
+        self.assertGreaterEqual(np.hypot(dx, dy).min(), 0.275 - 1e-6)
+        self.assertGreater(pts[:, 1].max(), 4.275)
+        self.assertTrue(self.feedback.since(t0), "no feedback published")
+
+    def test_2_goal_inside_an_obstacle_is_aborted_quickly(self):
+        t0 = time.time()
+        self.assertEqual(self.client.go_to(6.5, 3.5, 0.0), ABORTED)  # inside the box
+        self.assertLess(time.time() - t0, 3.0)
+        self.assertIn("obstacle", self.client.last_text)
+        self.assertEqual(self.client.go_to(6.5, 2.85, 0.0), ABORTED)  # in the box's inflation
+        self.assertEqual(self.client.go_to(20.0, 1.0, 0.0), ABORTED)  # off the map
+        self.assertIn("outside the map", self.client.last_text)
+
+    def test_3_unknown_frame_is_aborted_with_a_message(self):
+        self.assertEqual(self.client.go_to(1.0, 1.0, 0.0, frame="nowhere"), ABORTED)
+        self.assertIn("transform", self.client.last_text)
+
+    def test_4_goal_in_the_odom_frame_is_transformed(self):
+        target_map = np.array([5.5, 1.0, 0.0])
+        c, s = math.cos(MAP_ODOM[2]), math.sin(MAP_ODOM[2])
+        d = target_map[:2] - MAP_ODOM[:2]
+        in_odom = (c * d[0] + s * d[1], -s * d[0] + c * d[1], target_map[2] - MAP_ODOM[2])
+        self.assertEqual(self.client.go_to(*in_odom, frame="odom"), SUCCEEDED, self.client.last_text)
+        p = self.pose()
+        self.assertLessEqual(math.hypot(*(p[:2] - target_map[:2])), XY_TOL)
+        self.assertLessEqual(abs(wrap(p[2] - target_map[2])), YAW_TOL)
+
+    def wait_moving(self, timeout=15.0):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if abs(self.truth.wait().twist.twist.linear.x) > 0.1:
+                return
+            time.sleep(0.05)
+        self.fail("the robot did not start moving")
+
+    def test_5_cancel_preempts_and_stops_the_robot(self):
+        ac = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        self.assertTrue(ac.wait_for_server(rospy.Duration(5.0)))
+        ac.send_goal(make_goal(1.0, 1.0, 0.0))
+        self.wait_moving()
+        ac.cancel_goal()
+        self.assertTrue(ac.wait_for_result(rospy.Duration(3.0)))
+        self.assertEqual(ac.get_state(), GoalStatus.PREEMPTED)
+        self.assert_stopped(time.time())
+
+    def test_6_new_goal_preempts_the_old_one(self):
+        first = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        second = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        self.assertTrue(first.wait_for_server(rospy.Duration(5.0)) and second.wait_for_server(rospy.Duration(5.0)))
+        first.send_goal(make_goal(1.0, 5.0, 0.0))
+        self.wait_moving()
+        second.send_goal(make_goal(6.0, 5.0, 0.0))
+        self.assertTrue(first.wait_for_result(rospy.Duration(5.0)))
+        self.assertEqual(first.get_state(), GoalStatus.PREEMPTED)
+        self.assertTrue(second.wait_for_result(rospy.Duration(90.0)))
+        self.assertEqual(second.get_state(), GoalStatus.SUCCEEDED, second.get_goal_status_text())
+
+    def test_7_obstacle_on_the_path_stops_the_robot_and_aborts(self):
+        p0 = self.pose()  # (6, 5) from the previous test
+        disc = Pose()
+        disc.position.x, disc.position.y, disc.position.z = 4.0, 5.0, 0.2  # scan-only, on the way back
+        self.obstacles.publish(PoseArray(poses=[disc]))
+        try:
+            outcome = self.client.go_to(2.0, 5.0, math.pi)
+            self.assertEqual(outcome, ABORTED)
+            self.assertIn("blocked", self.client.last_text)
+            p = self.pose()
+            self.assertLess(p[0], p0[0])  # it did move towards the goal first
+            self.assertGreater(math.hypot(p[0] - 4.0, p[1] - 5.0) - 0.2, 0.275 + 0.05)  # no contact
+            self.assert_stopped(time.time())
+        finally:
+            self.obstacles.publish(PoseArray(poses=[]))
+
+    def test_8_client_timeout_cancels_the_goal(self):
+        t0 = time.time()
+        outcome = self.client.go_to(1.0, 1.0, 0.0, timeout=1.5)
+        self.assertEqual(outcome, TIMEOUT)
+        self.assertLess(time.time() - t0, 6.0)
+        self.assertIn(self.client.last_state, (GoalStatus.PREEMPTED, GoalStatus.PREEMPTING))
+        self.assert_stopped(time.time())
+
+
+if __name__ == "__main__":
+    rostest.rosrun(PKG, "check_nav_server", TestNavServer, sys.argv)
