@@ -38,6 +38,7 @@ controller:
   approach_fraction: 0.5        # start the final rotation within xy_tolerance * this
   footprint_radius: 0.275       # m, front of the robot = footprint_radius ahead of base_footprint
   stop_distance: 0.15           # m, stopping box = front of the footprint + this (x), footprint + side_margin (y)
+  obstacle_min_points: 2        # scan points needed in the box to count as an obstacle (one noisy return is not)
   side_margin: 0.02             # m (half width of the swept corridor = footprint_radius + this)
   blocked_timeout: 5.0          # s blocked by an obstacle in the stopping box -> ABORTED
   stuck_timeout: 10.0           # s without moving stuck_distance or turning stuck_angle -> ABORTED

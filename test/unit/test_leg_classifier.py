@@ -237,3 +237,15 @@ def test_calibration_recovers_rendered_leg_radii():
     mu, sigma = lc.template_parameters(np.concatenate(found))
     assert mu == pytest.approx(radii.mean(), abs=0.004)
     assert sigma == pytest.approx(radii.std(), abs=0.004)
+
+
+def test_pair_legs_midpoints_and_confidences():
+    t = lc.TemplateParams()
+    peak = lc.template_score(np.array([t.mu_r]), t)[0]
+    centers = np.array([[1.0, 0.0], [1.0, 0.3], [3.0, 2.0]])
+    scores = np.array([peak, 0.5 * peak, peak])
+    xy, conf = lc.pair_legs(centers, scores, t, max_leg_distance=0.6)
+    np.testing.assert_allclose(xy, [[1.0, 0.15], [3.0, 2.0]])
+    np.testing.assert_allclose(conf, [0.75, 0.5])
+    xy0, conf0 = lc.pair_legs(np.zeros((0, 2)), np.zeros(0), t)
+    assert xy0.shape == (0, 2) and conf0.shape == (0,)

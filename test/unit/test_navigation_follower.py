@@ -159,7 +159,7 @@ def test_obstacle_distance_along_an_arc_analytic():
 
 
 def test_obstacle_stop_triggers_and_releases():
-    cfg = FollowerConfig()
+    cfg = FollowerConfig(obstacle_min_points=1)
     f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], cfg)
     ahead = np.array([[0.275 + 0.1, 0.0]])  # inside the stopping box (front + 0.15 m)
     cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), ahead)
@@ -174,7 +174,7 @@ def test_obstacle_stop_triggers_and_releases():
 
 
 def test_robot_stops_before_an_obstacle_on_the_path_and_aborts_after_blocked_timeout():
-    cfg = FollowerConfig(max_vel_x=1.0, blocked_timeout=3.0)
+    cfg = FollowerConfig(max_vel_x=1.0, blocked_timeout=3.0, obstacle_min_points=1)
     f = PathFollower([[0.0, 0.0], [6.0, 0.0]], [6.0, 0.0, 0.0], cfg)
     box = np.array([3.0, 0.0])  # an obstacle point on the path, in the map frame
 
@@ -187,6 +187,16 @@ def test_robot_stops_before_an_obstacle_on_the_path_and_aborts_after_blocked_tim
     assert cmd.status == ABORTED_BLOCKED
     assert_within_limits(sent[:-1])  # braking for the obstacle respected the deceleration limit
     assert box[0] - pose[0] >= cfg.footprint_radius + 0.05  # stopped with room left (stop box 0.15 m)
+
+
+def test_single_noisy_return_does_not_stop_the_robot():
+    pts = np.array([[0.4, 0.0], [1.0, 0.05], [1.1, -0.05]])
+    assert obstacle_distance_ahead(pts, 0.3, 0.275, min_points=1) == pytest.approx(0.4 - 0.275)
+    assert obstacle_distance_ahead(pts, 0.3, 0.275, min_points=2) == pytest.approx(1.0 - 0.275)
+    assert obstacle_distance_ahead(pts[:1], 0.3, 0.275, min_points=2) == math.inf
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], FollowerConfig())
+    cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), pts[:1])  # one return inside the stop box
+    assert cmd.status == ACTIVE and cmd.v > 0.0
 
 
 def test_stuck_and_timeout():

@@ -140,6 +140,7 @@ class FollowerConfig:
     approach_fraction: float = 0.5
     footprint_radius: float = 0.275
     stop_distance: float = 0.15
+    obstacle_min_points: float = 2.0  # scan points needed to count as an obstacle (filters noisy single returns)
     side_margin: float = 0.02
     blocked_timeout: float = 5.0
     stuck_timeout: float = 10.0
@@ -169,12 +170,21 @@ class FollowerConfig:
         return cls(**{k: float(v) for k, v in d.items()})
 
 
-def obstacle_distance_ahead(points, half_width: float, footprint_radius: float = 0.0) -> float:
+def _kth_smallest(v: np.ndarray, k: int) -> float:
+    """The ``k``-th smallest value (1-based), ``inf`` when there are fewer than ``k``."""
+    k = max(1, int(k))
+    if v.size < k:
+        return math.inf
+    return float(np.partition(v, k - 1)[k - 1])
+
+
+def obstacle_distance_ahead(points, half_width: float, footprint_radius: float = 0.0, min_points: int = 1) -> float:
     """Free distance (m) from the front of the footprint to the nearest point in the corridor ahead.
 
     ``points`` (N, 2) in ``base_footprint`` (x forward); the corridor is ``x > 0, |y| <= half_width``.
     Non-finite points are ignored; ``inf`` when the corridor is empty. May be negative (a point
-    inside the footprint).
+    inside the footprint). ``min_points`` > 1 takes the distance of the ``min_points``-th nearest
+    point, so a single noisy return does not stop the robot (a real obstacle returns several).
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if not len(p):
@@ -183,11 +193,11 @@ def obstacle_distance_ahead(points, half_width: float, footprint_radius: float =
     m = np.isfinite(x) & np.isfinite(y) & (x > 0.0) & (np.abs(y) <= half_width)
     if not m.any():
         return math.inf
-    return float(x[m].min()) - footprint_radius
+    return _kth_smallest(x[m], min_points) - footprint_radius
 
 
 def obstacle_distance_along_arc(points, curvature: float, half_width: float,
-                                footprint_radius: float = 0.0) -> float:
+                                footprint_radius: float = 0.0, min_points: int = 1) -> float:
     """Free arc length (m) from the front of the footprint to the nearest point swept by the robot
     driving forward on a circle of ``curvature`` (1/m, > 0 = turning left).
 
@@ -197,7 +207,7 @@ def obstacle_distance_along_arc(points, curvature: float, half_width: float,
     """
     k = float(curvature)
     if abs(k) < 1e-3:
-        return obstacle_distance_ahead(points, half_width, footprint_radius)
+        return obstacle_distance_ahead(points, half_width, footprint_radius, min_points)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if not len(p):
         return math.inf
@@ -211,7 +221,7 @@ def obstacle_distance_along_arc(points, curvature: float, half_width: float,
     sel = (lateral <= half_width) & (ang <= math.pi) & (x > -footprint_radius)
     if not sel.any():
         return math.inf
-    return float((ang[sel] * abs(r)).min()) - footprint_radius
+    return _kth_smallest(ang[sel] * abs(r), min_points) - footprint_radius
 
 
 @dataclass(frozen=True)
@@ -354,7 +364,8 @@ class PathFollower:
                 curv = 2.0 * math.sin(alpha) / max(ld, 1e-6)
                 if obstacles is not None:
                     half = cfg.footprint_radius + cfg.side_margin
-                    free = obstacle_distance_along_arc(obstacles, curv, half, cfg.footprint_radius)
+                    free = obstacle_distance_along_arc(obstacles, curv, half, cfg.footprint_radius,
+                                                       int(cfg.obstacle_min_points))
                     room = free - cfg.stop_distance
                     v = min(v, math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * room) if room > 0 else 0.0)
                 w_cap = min(cfg.max_vel_theta, lim.w_max)

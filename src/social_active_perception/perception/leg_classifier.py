@@ -377,3 +377,38 @@ def template_parameters(radii: np.ndarray) -> tuple:
     mu = float(r.sum() / r.size)
     sigma = float(math.sqrt(((r - mu) ** 2).sum() / r.size))
     return mu, sigma
+
+
+def pair_legs(centers: np.ndarray, scores: np.ndarray, template: TemplateParams, max_leg_distance: float = 0.6,
+              single_leg_factor: float = 0.5) -> tuple:
+    """People from LIKELY leg centres without a network (the "template" detection mode).
+
+    Greedy: the two closest unpaired legs within ``max_leg_distance`` form a person at their
+    midpoint; a leg left alone is a person at the leg. Confidence = mean template score of the legs
+    (Eq 4.5) divided by its peak value, times ``single_leg_factor`` for a lone leg.
+    Returns (xy (P, 2), confidence (P,)) in the frame of ``centers``.
+    """
+    c = np.asarray(centers, dtype=float).reshape(-1, 2)
+    s = np.asarray(scores, dtype=float).reshape(-1)
+    if c.shape[0] == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    peak = template.norm_factor / (template.sigma_r * math.sqrt(2.0 * math.pi))
+    q = np.clip(s / peak, 0.0, 1.0)
+    d = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+    d[np.arange(len(c)), np.arange(len(c))] = np.inf
+    free = np.ones(len(c), dtype=bool)
+    xy, conf = [], []
+    iu = np.triu_indices(len(c), k=1)
+    order = np.argsort(d[iu], kind="stable")
+    for k in order:  # pairs sorted by distance; a handful of legs per scan
+        i, j = int(iu[0][k]), int(iu[1][k])
+        if d[i, j] > max_leg_distance:
+            break
+        if free[i] and free[j]:
+            free[i] = free[j] = False
+            xy.append(0.5 * (c[i] + c[j]))
+            conf.append(0.5 * (q[i] + q[j]))
+    for i in np.flatnonzero(free):
+        xy.append(c[i])
+        conf.append(single_leg_factor * q[i])
+    return np.asarray(xy), np.asarray(conf)

@@ -1,0 +1,35 @@
+<?xml version="1.0"?>
+<!-- Perception (leg classifier + detector) and the active-perception policy, which sends goals to
+     move_base. Used on the simulator (demo.launch, with sim.launch nav:=true) and on the robot
+     (tiago.launch). All topics are relative: launch it in the robot's namespace. -->
+<launch>
+  <arg name="scan" default="scan_raw" doc="input LaserScan"/>
+  <arg name="scenario" default="DISCOVER" doc="DISCOVER | DANGER (thesis Eq 5.8)"/>
+  <arg name="policy" default="deterministic" doc="deterministic (learned | dqn: learning issue)"/>
+  <arg name="preset" default="social" doc="config/policy.yaml preset: thesis_examples | table_5_23 | social"/>
+  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="dry_run" default="false" doc="decide and publish only; send no goal"/>
+  <arg name="max_actions" default="20"/>
+  <arg name="max_time" default="600.0" doc="s"/>
+  <arg name="log_file" default="" doc="JSON-lines step log (empty: none)"/>
+  <arg name="shutdown_when_done" default="false"/>
+  <arg name="move_base" default="move_base" doc="MoveBaseAction name (PAL: /move_base)"/>
+
+  <include file="$(find social_active_perception)/launch/perception.launch">
+    <arg name="scan" value="$(arg scan)"/>
+    <arg name="preset" value="$(arg classifier_preset)"/>
+  </include>
+
+  <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen"
+        required="$(arg shutdown_when_done)">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="policy" value="$(arg policy)"/>
+    <param name="preset" value="$(arg preset)"/>
+    <param name="dry_run" value="$(arg dry_run)"/>
+    <param name="max_actions" value="$(arg max_actions)"/>
+    <param name="max_time" value="$(arg max_time)"/>
+    <param name="log_file" value="$(arg log_file)"/>
+    <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
+    <param name="move_base_action" value="$(arg move_base)"/>
+  </node>
+</launch>

@@ -1,0 +1,384 @@
+"""One active-perception run in-process (no ROS): simulator + perception + policy + navigation.
+
+The same loop as ``policy_node`` (thesis Algorithm 15) but driving the simulator core directly,
+many times faster than real time, so the chapter 6 experiments can be repeated over seeds:
+
+  perceive for ``aggregation_window`` s (robot still; every laser period: scan -> leg classifier
+  -> detector -> :class:`PerceptionWindow`) -> snapshot -> policy.observe (reward of the previous
+  action) -> policy.decide -> plan (A* on the inflated map) and follow the path (pure pursuit with
+  the scan's obstacle stop, TIAGo limits) until success / abort / timeout -> repeat until
+  ``max_actions`` actions or ``max_time`` s of sim time.
+
+Ground truth (``sim.people()``) is read only to score the run: a person counts as *found* when a
+snapshot has a detection (confidence >= ``conf_thresh``) within ``match_radius`` of them
+(Hungarian matching per snapshot); unmatched detections are false positives, and distinct false
+positive places (merged within ``match_radius`` in ``map``) are the run's *false people*.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Dict, List, Optional
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from social_active_perception.navigation.follower import (
+    TIAGO_LIMITS,
+    FollowerConfig,
+    PathFollower,
+    VelocityLimiter,
+)
+from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
+from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.perception.window import PerceptionWindow, Snapshot, ranges_to_points
+from social_active_perception.sim.simulator import Simulator
+
+DETECTION_MODES = ("template", "drspaam")
+
+
+# ---------------------------------------------------------------------------- perception
+class PerceptionPipeline:
+    """Leg classifier (+ detector) on one scan -> laser-frame LIKELY / UNDEFINED points and people.
+
+    ``mode="template"``: people from paired LIKELY legs (:func:`leg_classifier.pair_legs`), no
+    network - the cheap mode. ``mode="drspaam"``: a :class:`dr_spaam.Detector` on the LIKELY scan
+    (``hybrid=True``, the thesis' "pre-processing + DR-SPAAM") or on the raw scan.
+    """
+
+    def __init__(self, classifier: Optional[lc.ClassifierParams] = None, mode: str = "template",
+                 detector: Any = None, hybrid: bool = True) -> None:
+        if mode not in DETECTION_MODES:
+            raise ValueError("detection mode must be one of %s, got %r" % (DETECTION_MODES, mode))
+        if mode == "drspaam" and detector is None:
+            raise ValueError("mode 'drspaam' needs a detector")
+        self.classifier = classifier or lc.PRESETS["thesis"]
+        self.mode = mode
+        self.detector = detector
+        self.hybrid = hybrid
+
+    def reset(self) -> None:
+        if self.detector is not None:
+            self.detector.reset()
+
+    def process(self, ranges: np.ndarray, laser_config):
+        angles = laser_config.angles()
+        out = lc.classify_scan(ranges, laser_config.angle_min, laser_config.angle_increment,
+                               laser_config.range_min, laser_config.range_max, self.classifier)
+        likely = ranges_to_points(out.likely_ranges, angles)
+        undefined = ranges_to_points(out.undefined_ranges, angles)
+        if self.mode == "template":
+            legs = out.group_labels == lc.LABEL_LIKELY
+            xy, conf = lc.pair_legs(out.centers[legs], out.scores[legs], self.classifier.template)
+        else:
+            source = out.likely_ranges if self.hybrid else ranges
+            xy, conf = self.detector.detect(source, angles, laser_config.range_min, laser_config.range_max)
+        return likely, undefined, np.asarray(xy, dtype=float).reshape(-1, 2), np.asarray(conf, dtype=float)
+
+
+# ---------------------------------------------------------------------------- policies
+class PolicyAdapter:
+    """What the runner needs of a policy: ``reset()``, ``set_map(grid)``, ``decide(...) -> (goal|None, info)``,
+    ``observe(people, succeeded) -> info``."""
+
+    name = "base"
+
+    def reset(self) -> None:
+        pass
+
+    def set_map(self, grid) -> None:
+        pass
+
+    def decide(self, robot_pose, snap: Snapshot):
+        raise NotImplementedError
+
+    def observe(self, snap: Snapshot, succeeded: bool) -> Dict[str, Any]:
+        return {}
+
+
+class DeterministicAdapter(PolicyAdapter):
+    """The thesis policy (:class:`policy.DeterministicPolicy`)."""
+
+    name = "deterministic"
+
+    def __init__(self, policy) -> None:
+        self.policy = policy
+
+    def reset(self) -> None:
+        self.policy.reset()
+
+    def set_map(self, grid) -> None:
+        self.policy.set_map(grid)
+
+    def decide(self, robot_pose, snap: Snapshot):
+        d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people)
+        info = {"action": d.action.name, "weighted": [float(v) for v in d.weighted],
+                "utilities": [float(v) for v in d.max_utilities], "target_cluster": d.target_cluster,
+                "fallback": d.fallback}
+        return (None if d.goal is None else np.asarray(d.goal, dtype=float)), info
+
+    def observe(self, snap: Snapshot, succeeded: bool) -> Dict[str, Any]:
+        t = self.policy.observe(snap.people, succeeded=succeeded)
+        return {"reward": float(t.delta_reward), "cumulative_reward": float(t.cumulative_reward),
+                "common": int(t.common), "new": int(t.new), "lost": int(t.lost)}
+
+
+class StaticAdapter(PolicyAdapter):
+    """Baseline: never moves (what a passive robot perceives from its start pose)."""
+
+    name = "static"
+
+    def decide(self, robot_pose, snap: Snapshot):
+        return None, {"action": "STAY"}
+
+
+class RandomGoalAdapter(PolicyAdapter):
+    """Baseline: a uniformly random free, reachable goal within ``radius`` m (random exploration)."""
+
+    name = "random"
+
+    def __init__(self, seed: int = 0, radius: float = 4.0, tries: int = 200) -> None:
+        self.seed, self.radius, self.tries = seed, radius, tries
+        self.planner: Optional[GlobalPlanner] = None
+        self.reset()
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self.seed + 7919)
+
+    def set_map(self, grid) -> None:
+        self.planner = GlobalPlanner(grid)
+
+    def decide(self, robot_pose, snap: Snapshot):
+        p = np.asarray(robot_pose, dtype=float)
+        for _ in range(self.tries):
+            a = self.rng.uniform(-math.pi, math.pi)
+            r = self.radius * math.sqrt(self.rng.uniform(0.05, 1.0))
+            g = p[:2] + r * np.array([math.cos(a), math.sin(a)])
+            if self.planner is None or self.planner.check_goal(p[:2], g) == "OK":
+                return np.array([g[0], g[1], self.rng.uniform(-math.pi, math.pi)]), {"action": "RANDOM"}
+        return None, {"action": "RANDOM", "fallback": "no free goal"}
+
+
+class NearestPointAdapter(PolicyAdapter):
+    """Baseline: greedy - go to the nearest not-yet-approached LIKELY or UNDEFINED point, facing it."""
+
+    name = "nearest"
+
+    def __init__(self, approach: float = 1.2, visited_radius: float = 1.0) -> None:
+        self.approach, self.visited_radius = approach, visited_radius
+        self.reset()
+
+    def reset(self) -> None:
+        self.visited: List[np.ndarray] = []
+
+    def decide(self, robot_pose, snap: Snapshot):
+        p = np.asarray(robot_pose, dtype=float)
+        pts = np.vstack([snap.likely, snap.undefined])
+        if self.visited and len(pts):
+            v = np.asarray(self.visited)
+            near = np.hypot(pts[:, None, 0] - v[None, :, 0], pts[:, None, 1] - v[None, :, 1]).min(axis=1)
+            pts = pts[near > self.visited_radius]
+        if not len(pts):
+            return None, {"action": "NONE"}
+        d = np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1])
+        target = pts[int(np.argmin(d))]
+        self.visited.append(target)
+        heading = math.atan2(target[1] - p[1], target[0] - p[0])
+        dist = max(0.0, float(d.min()) - self.approach)
+        goal = p[:2] + dist * np.array([math.cos(heading), math.sin(heading)])
+        return np.array([goal[0], goal[1], heading]), {"action": "NEAREST"}
+
+
+# ---------------------------------------------------------------------------- scoring
+def match_to_truth(det_xy: np.ndarray, truth_xy: np.ndarray, radius: float):
+    """Hungarian matching within ``radius``: -> (detection indices, truth indices, unmatched detection indices)."""
+    det_xy = np.asarray(det_xy, dtype=float).reshape(-1, 2)
+    truth_xy = np.asarray(truth_xy, dtype=float).reshape(-1, 2)
+    none = np.zeros(0, dtype=np.int64)
+    if not len(det_xy) or not len(truth_xy):
+        return none, none, np.arange(len(det_xy), dtype=np.int64)
+    d = np.hypot(det_xy[:, None, 0] - truth_xy[None, :, 0], det_xy[:, None, 1] - truth_xy[None, :, 1])
+    cost = np.where(d <= radius, d, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    ok = cost[rows, cols] <= radius
+    unmatched = np.setdiff1d(np.arange(len(det_xy)), rows[ok]).astype(np.int64)
+    return rows[ok].astype(np.int64), cols[ok].astype(np.int64), unmatched
+
+
+# ---------------------------------------------------------------------------- run
+@dataclass
+class EpisodeConfig:
+    """One run. Times are sim seconds, distances metres."""
+
+    world: str
+    scenario: str = "DISCOVER"
+    seed: int = 0
+    max_actions: int = 15
+    max_time: float = 240.0
+    aggregation_window: float = 1.0
+    nav_timeout: float = 45.0
+    conf_thresh: float = 0.35
+    match_radius: float = 0.5
+    point_resolution: float = 0.15
+    stop_when_all_found: bool = True  # end the run like the thesis: all people detected (a test-bench shortcut)
+
+
+@dataclass
+class EpisodeResult:
+    world: str
+    scenario: str
+    policy: str
+    seed: int
+    n_true_people: int
+    found_ids: List[int]
+    first_found_action: Dict[int, int]  # person id -> 1-based action count when first found (0 = at start)
+    false_people: int
+    false_positive_detections: int
+    actions: int
+    sim_time: float
+    wall_time: float
+    distance: float
+    collisions: int
+    nav_outcomes: Dict[str, int]
+    cumulative_reward: float
+    steps: List[Dict[str, Any]] = field(default_factory=list)
+    # (distance robot-person, confidence) of every matched detection: chapter 6.4.8 correlation data
+    distance_confidence: List[List[float]] = field(default_factory=list)
+
+    @property
+    def people_found(self) -> int:
+        return len(self.found_ids)
+
+    def to_dict(self) -> Dict[str, Any]:
+        d = asdict(self)
+        d["people_found"] = self.people_found
+        d["first_found_action"] = {str(k): v for k, v in self.first_found_action.items()}
+        return d
+
+
+def navigate(sim: Simulator, planner: GlobalPlanner, goal: np.ndarray, follower_cfg: FollowerConfig,
+             timeout: float, on_scan: Optional[Callable[[np.ndarray], None]] = None) -> Dict[str, Any]:
+    """Drive the simulated robot to ``goal`` [x, y, yaw] (map): plan, follow, obstacle stop, limits."""
+    start = sim.robot_pose
+    plan = planner.plan(start[:2], goal[:2])
+    if not plan.ok:
+        return {"outcome": "ABORTED", "reason": plan.status, "duration": 0.0, "distance": 0.0, "collisions": 0}
+    follower = PathFollower(plan.path, goal, follower_cfg, TIAGO_LIMITS)
+    limiter = VelocityLimiter(TIAGO_LIMITS)
+    lc_cfg = sim.laser.config
+    angles = lc_cfg.angles()
+    t0, dist, collisions = sim.time, 0.0, 0
+    next_scan, obstacles = sim.time, None
+    cmd = (0.0, 0.0)
+    outcome, reason = "ABORTED", "timeout"
+    dt = sim.config.dt
+    while sim.time - t0 < timeout:
+        if sim.time + 1e-9 >= next_scan:
+            next_scan += lc_cfg.scan_time
+            ranges = sim.scan()
+            pts = ranges_to_points(ranges, angles)
+            obstacles = pts + np.array([lc_cfg.mount_x, lc_cfg.mount_y])  # laser -> base_footprint (no yaw)
+            if on_scan is not None:
+                on_scan(ranges)
+        pose = sim.robot_pose  # exact localisation (the default sim config)
+        fc = follower.step(pose, sim.time, cmd, obstacles)
+        if fc.done:
+            outcome = "SUCCEEDED" if fc.status == "SUCCEEDED" else "ABORTED"
+            reason = fc.status
+            break
+        cmd = limiter.limit(fc.v, fc.w, dt)
+        before = pose[:2].copy()
+        collisions += int(sim.step(dt, cmd[0], cmd[1]))
+        dist += float(np.hypot(*(sim.robot_pose[:2] - before)))
+    sim.set_cmd(0.0, 0.0)
+    return {"outcome": outcome, "reason": reason, "duration": sim.time - t0, "distance": dist,
+            "collisions": collisions}
+
+
+def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWindow, duration: float) -> None:
+    """Stand still for ``duration`` s and feed every scan to the window."""
+    lc_cfg = sim.laser.config
+    n_scans = max(1, int(round(duration / lc_cfg.scan_time)))
+    steps_per_scan = max(1, int(round(lc_cfg.scan_time / sim.config.dt)))
+    for _ in range(n_scans):
+        for _ in range(steps_per_scan):
+            sim.step(sim.config.dt, 0.0, 0.0)
+        ranges = sim.scan()
+        likely, undefined, det_xy, det_conf = pipeline.process(ranges, lc_cfg)
+        pose = sim.laser_pose()
+        window.add_points(pose, likely, undefined)
+        window.add_detections(pose, det_xy, det_conf)
+
+
+def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: PolicyAdapter,
+                planner_cfg: Optional[PlannerConfig] = None, follower_cfg: Optional[FollowerConfig] = None,
+                record_steps: bool = True) -> EpisodeResult:
+    """One run of ``policy`` in ``cfg.world`` with ``cfg.seed`` (see module docstring)."""
+    wall0 = time.time()
+    sim = Simulator.from_world(cfg.world, seed=cfg.seed)
+    grid = sim.occupancy_grid()
+    planner = GlobalPlanner(grid, planner_cfg)
+    follower_cfg = follower_cfg or FollowerConfig(timeout=cfg.nav_timeout)
+    policy.reset()
+    policy.set_map(grid)
+    pipeline.reset()
+    window = PerceptionWindow(cfg.point_resolution, 0.5, cfg.conf_thresh)
+    n_true = len(sim.people())
+    found: Dict[int, int] = {}
+    fp_places: List[np.ndarray] = []
+    fp_detections = 0
+    outcomes: Dict[str, int] = {}
+    steps: List[Dict[str, Any]] = []
+    dist_conf: List[List[float]] = []
+    distance, collisions, actions, cum_reward = 0.0, 0, 0, 0.0
+    last_succeeded = True
+    while True:
+        window.clear()
+        perceive(sim, pipeline, window, cfg.aggregation_window)
+        snap = window.snapshot()
+        truth = sim.people()
+        det_idx, truth_idx, unmatched = match_to_truth(snap.people, truth.positions, cfg.match_radius)
+        robot = sim.robot_pose
+        for di, ti in zip(det_idx.tolist(), truth_idx.tolist()):
+            pid = int(truth.ids[ti])
+            found.setdefault(pid, actions)
+            dist_conf.append([float(np.hypot(*(truth.positions[ti] - robot[:2]))), float(snap.people_confidence[di])])
+        fp_detections += len(unmatched)
+        for p in snap.people[unmatched]:
+            if not fp_places or np.min(np.hypot(*(np.asarray(fp_places) - p).T)) > cfg.match_radius:
+                fp_places.append(p)
+        reward_info = policy.observe(snap, last_succeeded) if actions else {}
+        cum_reward = float(reward_info.get("cumulative_reward", cum_reward))
+        record = {"action_index": actions, "sim_time": round(sim.time, 3), "robot": robot.round(3).tolist(),
+                  "n_likely": len(snap.likely), "n_undefined": len(snap.undefined), "n_people": len(snap.people),
+                  "found": len(found), **reward_info}
+        done = (actions >= cfg.max_actions or sim.time >= cfg.max_time
+                or (cfg.stop_when_all_found and n_true > 0 and len(found) == n_true))
+        if done:
+            if record_steps:
+                steps.append(record)
+            break
+        goal, info = policy.decide(robot, snap)
+        record.update(info)
+        actions += 1
+        if goal is None:
+            nav = {"outcome": "NO_GOAL", "duration": 0.0, "distance": 0.0, "collisions": 0}
+        else:
+            nav = navigate(sim, planner, goal, follower_cfg, cfg.nav_timeout)
+            record["goal"] = np.round(goal, 3).tolist()
+        last_succeeded = nav["outcome"] == "SUCCEEDED"
+        outcomes[nav["outcome"]] = outcomes.get(nav["outcome"], 0) + 1
+        distance += nav["distance"]
+        collisions += nav["collisions"]
+        record["nav"] = nav
+        if record_steps:
+            steps.append(record)
+    return EpisodeResult(
+        world=cfg.world, scenario=cfg.scenario, policy=policy.name, seed=cfg.seed, n_true_people=n_true,
+        found_ids=sorted(found), first_found_action=found, false_people=len(fp_places),
+        false_positive_detections=fp_detections, actions=actions, sim_time=round(sim.time, 3),
+        wall_time=round(time.time() - wall0, 3), distance=round(distance, 3), collisions=collisions,
+        nav_outcomes=outcomes, cumulative_reward=cum_reward, steps=steps, distance_confidence=dist_conf,
+    )
+

@@ -1,0 +1,164 @@
+"""Aggregation of perception over a window of scans, in the global frame (thesis 5.3.1, footnote 3).
+
+The policy does not act on one scan: "it should acquire people detection for some time
+interval", so a person seen only once (a likely false positive) weighs less. A
+:class:`PerceptionWindow` collects, for each scan of the window, the LIKELY / UNDEFINED points of
+the leg classifier and the detector's people, transformed into ``map`` with the laser pose of
+that scan, and :meth:`PerceptionWindow.snapshot` merges them:
+
+* points: a voxel grid of ``point_resolution`` metres (one point per occupied cell, the cell's
+  mean), so a leg seen in ten scans is one point and not two hundred beams - the thesis' points
+  of Tables 5.5-5.12 are of that granularity;
+* detections: greedy merge by confidence within ``merge_radius`` (the NMS radius of DR-SPAAM);
+  a merged person keeps its best confidence and the number of scans it was seen in.
+
+Shared by ``policy_node`` (ROS) and the in-process episode runner, so both see the same state.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Optional
+
+import numpy as np
+
+
+def laser_to_map(points_laser: np.ndarray, laser_pose) -> np.ndarray:
+    """Transform (N, 2) points from the laser frame into ``map`` with the laser pose [x, y, yaw]."""
+    p = np.asarray(points_laser, dtype=float).reshape(-1, 2)
+    x, y, yaw = (float(v) for v in laser_pose)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=1)
+
+
+def ranges_to_points(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """(K, 2) laser-frame points of the finite ranges (the classified scans hold inf elsewhere)."""
+    r = np.asarray(ranges, dtype=float).reshape(-1)
+    a = np.asarray(angles, dtype=float).reshape(-1)
+    ok = np.isfinite(r) & (r > 0)
+    return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
+
+
+def voxel_downsample(points: np.ndarray, resolution: float) -> np.ndarray:
+    """One point (the mean) per occupied ``resolution`` cell; order of first appearance."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if p.shape[0] == 0 or resolution <= 0:
+        return p.copy()
+    cells = np.floor(p / resolution).astype(np.int64)
+    _, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    n = first.shape[0]
+    counts = np.bincount(inverse, minlength=n).astype(float)
+    means = np.stack([np.bincount(inverse, weights=p[:, k], minlength=n) / counts for k in range(2)], axis=1)
+    return means[np.argsort(first, kind="stable")]
+
+
+def merge_detections(xy: np.ndarray, conf: np.ndarray, radius: float):
+    """Greedy merge by decreasing confidence: -> (centres (M,2), best conf (M,), support counts (M,)).
+
+    Each kept detection absorbs every not-yet-absorbed detection within ``radius``; its position
+    is the confidence-weighted mean of what it absorbed.
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    conf = np.asarray(conf, dtype=float).reshape(-1)
+    if xy.shape[0] == 0:
+        return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64)
+    order = np.argsort(-conf, kind="stable")
+    xy, conf = xy[order], conf[order]
+    taken = np.zeros(len(conf), dtype=bool)
+    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    centres: List[np.ndarray] = []
+    best: List[float] = []
+    support: List[int] = []
+    for i in range(len(conf)):  # loop over detections (a few per scan), not over beams
+        if taken[i]:
+            continue
+        members = (~taken) & (d[i] <= radius)
+        taken |= members
+        w = np.maximum(conf[members], 1e-9)
+        centres.append((xy[members] * w[:, None]).sum(axis=0) / w.sum())
+        best.append(float(conf[i]))
+        support.append(int(members.sum()))
+    return np.asarray(centres), np.asarray(best), np.asarray(support, dtype=np.int64)
+
+
+@dataclass
+class Snapshot:
+    """Merged perception of one window, ``map`` frame."""
+
+    likely: np.ndarray  # (L, 2)
+    undefined: np.ndarray  # (U, 2)
+    people: np.ndarray  # (P, 2) merged detections with confidence >= conf_thresh
+    people_confidence: np.ndarray  # (P,)
+    people_support: np.ndarray  # (P,) scans in which the person was detected
+    all_detections: np.ndarray  # (D, 2) merged detections of any confidence
+    all_confidence: np.ndarray  # (D,)
+    laser_poses: np.ndarray  # (S, 3) laser pose of every scan in the window
+    n_scans: int
+
+
+class PerceptionWindow:
+    """Collects classified scans and detections; ``snapshot()`` merges them (see module docstring)."""
+
+    def __init__(self, point_resolution: float = 0.15, merge_radius: float = 0.5, conf_thresh: float = 0.35,
+                 min_support: int = 1) -> None:
+        if point_resolution < 0 or merge_radius <= 0 or not 0 <= conf_thresh <= 1 or min_support < 1:
+            raise ValueError("bad window parameters")
+        self.point_resolution = float(point_resolution)
+        self.merge_radius = float(merge_radius)
+        self.conf_thresh = float(conf_thresh)
+        self.min_support = int(min_support)
+        self.clear()
+
+    def clear(self) -> None:
+        self._likely: List[np.ndarray] = []
+        self._undefined: List[np.ndarray] = []
+        self._det_xy: List[np.ndarray] = []
+        self._det_conf: List[np.ndarray] = []
+        self._poses: List[np.ndarray] = []
+
+    @property
+    def n_scans(self) -> int:
+        return len(self._poses)
+
+    def add_points(self, laser_pose, likely_laser: Optional[np.ndarray] = None,
+                   undefined_laser: Optional[np.ndarray] = None) -> None:
+        """Add the LIKELY / UNDEFINED points (laser frame) of one scan seen from ``laser_pose`` (map)."""
+        pose = np.asarray(laser_pose, dtype=float).reshape(3)
+        if not np.all(np.isfinite(pose)):
+            raise ValueError("laser pose must be finite, got %r" % (pose,))
+        self._poses.append(pose)
+        if likely_laser is not None:
+            self._likely.append(laser_to_map(likely_laser, pose))
+        if undefined_laser is not None:
+            self._undefined.append(laser_to_map(undefined_laser, pose))
+
+    def add_detections(self, laser_pose, xy_laser: np.ndarray, confidence: np.ndarray) -> None:
+        """Add the detector's people (laser frame) of one scan seen from ``laser_pose`` (map)."""
+        xy = np.asarray(xy_laser, dtype=float).reshape(-1, 2)
+        conf = np.asarray(confidence, dtype=float).reshape(-1)
+        if xy.shape[0] != conf.shape[0]:
+            raise ValueError("%d detections but %d confidences" % (xy.shape[0], conf.shape[0]))
+        ok = np.all(np.isfinite(xy), axis=1) & np.isfinite(conf)
+        self._det_xy.append(laser_to_map(xy[ok], laser_pose))
+        self._det_conf.append(conf[ok])
+
+    def snapshot(self) -> Snapshot:
+        def cat(parts: List[np.ndarray], width: int) -> np.ndarray:
+            return np.vstack(parts) if parts else np.zeros((0, width))
+
+        likely = voxel_downsample(cat(self._likely, 2), self.point_resolution)
+        undefined = voxel_downsample(cat(self._undefined, 2), self.point_resolution)
+        conf = np.concatenate(self._det_conf) if self._det_conf else np.zeros(0)
+        centres, best, support = merge_detections(cat(self._det_xy, 2), conf, self.merge_radius)
+        keep = (best >= self.conf_thresh) & (support >= self.min_support)
+        return Snapshot(
+            likely=likely,
+            undefined=undefined,
+            people=centres[keep],
+            people_confidence=best[keep],
+            people_support=support[keep],
+            all_detections=centres,
+            all_confidence=best,
+            laser_poses=cat(self._poses, 3),
+            n_scans=self.n_scans,
+        )

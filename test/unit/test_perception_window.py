@@ -1,0 +1,82 @@
+"""Perception window: frame transforms, voxel merge of points, detection merge (analytic cases)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from social_active_perception.perception import window as pw
+
+
+def test_laser_to_map_rotation_and_translation():
+    pts = np.array([[1.0, 0.0], [0.0, 2.0]])
+    out = pw.laser_to_map(pts, [3.0, -1.0, math.pi / 2])
+    np.testing.assert_allclose(out, [[3.0, 0.0], [1.0, -1.0]], atol=1e-12)
+
+
+def test_ranges_to_points_skips_inf():
+    r = np.array([1.0, np.inf, 2.0, np.nan])
+    a = np.array([0.0, 0.1, math.pi / 2, 0.3])
+    np.testing.assert_allclose(pw.ranges_to_points(r, a), [[1.0, 0.0], [0.0, 2.0]], atol=1e-12)
+
+
+def test_voxel_downsample_means_per_cell():
+    pts = np.array([[0.01, 0.01], [0.05, 0.09], [0.31, 0.0], [0.02, 0.03]])
+    out = pw.voxel_downsample(pts, 0.15)
+    np.testing.assert_allclose(out, [[(0.01 + 0.05 + 0.02) / 3, (0.01 + 0.09 + 0.03) / 3], [0.31, 0.0]])
+    assert pw.voxel_downsample(np.zeros((0, 2)), 0.15).shape == (0, 2)
+
+
+def test_merge_detections_keeps_best_and_counts_support():
+    xy = np.array([[0.0, 0.0], [0.2, 0.0], [3.0, 0.0], [0.1, 0.1]])
+    conf = np.array([0.5, 0.9, 0.4, 0.1])
+    c, best, support = pw.merge_detections(xy, conf, 0.5)
+    assert best.tolist() == [0.9, 0.4]
+    assert support.tolist() == [3, 1]
+    w = np.array([0.9, 0.5, 0.1])
+    np.testing.assert_allclose(c[0], (np.array([[0.2, 0.0], [0.0, 0.0], [0.1, 0.1]]) * w[:, None]).sum(0) / w.sum())
+
+
+def test_snapshot_same_person_seen_from_two_poses_is_one_person():
+    win = pw.PerceptionWindow(point_resolution=0.15, merge_radius=0.5, conf_thresh=0.35)
+    # A person at (2, 1) in map seen from two robot poses.
+    for pose in ([0.0, 0.0, 0.0], [1.0, 1.0, math.pi / 2]):
+        local = np.array([[2.0 - pose[0], 1.0 - pose[1]]])
+        if pose[2]:
+            local = np.array([[1.0 - pose[1], -(2.0 - pose[0])]])  # rotate map->laser by -pi/2
+        win.add_points(pose, likely_laser=local, undefined_laser=np.zeros((0, 2)))
+        win.add_detections(pose, local, [0.8])
+    win.add_detections([0.0, 0.0, 0.0], np.array([[5.0, 5.0]]), [0.2])  # below threshold
+    snap = win.snapshot()
+    assert snap.n_scans == 2
+    np.testing.assert_allclose(snap.people, [[2.0, 1.0]], atol=1e-9)
+    assert snap.people_support.tolist() == [2]
+    assert len(snap.all_detections) == 2
+    np.testing.assert_allclose(snap.likely, [[2.0, 1.0]], atol=1e-9)
+    win.clear()
+    assert win.snapshot().people.shape == (0, 2)
+
+
+def test_bad_inputs_fail_loudly():
+    win = pw.PerceptionWindow()
+    with pytest.raises(ValueError):
+        win.add_points([np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        win.add_detections([0.0, 0.0, 0.0], np.zeros((2, 2)), [0.5])
+    with pytest.raises(ValueError):
+        pw.PerceptionWindow(conf_thresh=2.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(0, 60), st.just(2)), elements=st.floats(-20, 20)),
+       st.floats(0.01, 1.0))
+def test_voxel_downsample_never_more_points_and_stays_in_hull(points, res):
+    out = pw.voxel_downsample(points, res)
+    assert out.shape[0] <= points.shape[0]
+    if points.shape[0]:
+        assert np.all(out.min(axis=0) >= points.min(axis=0) - 1e-9)
+        assert np.all(out.max(axis=0) <= points.max(axis=0) + 1e-9)
