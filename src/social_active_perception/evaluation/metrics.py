@@ -1,0 +1,81 @@
+"""Chapter 6 metrics over repeated runs of one test configuration (thesis 6.3, Eq 6.1-6.2)."""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Sequence
+
+import numpy as np
+
+
+def accuracy_eq_6_1(found_per_run: Sequence[int], n_true: int, false_people_per_run: Sequence[int]) -> float:
+    """Eq 6.1 over ``len(found_per_run)`` runs (the thesis used 10).
+
+    With people: A = sum over runs and people of a(test, p_i) / (runs * n_true), a = 1 when the
+    person was found during the run (Eq 6.2). Without people the thesis scores "the error about
+    false positive detection": A = 1 - (runs with at least one false person) / runs.
+    """
+    runs = len(found_per_run)
+    if runs == 0:
+        raise ValueError("no runs")
+    if n_true > 0:
+        return float(sum(min(int(f), n_true) for f in found_per_run)) / (runs * n_true)
+    return 1.0 - sum(1 for fp in false_people_per_run if fp > 0) / float(runs)
+
+
+def mean_std(values: Sequence[float]) -> Dict[str, float]:
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return {"mean": float("nan"), "std": float("nan"), "min": float("nan"), "max": float("nan")}
+    return {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()), "max": float(v.max())}
+
+
+def actions_to_first(result: Dict[str, Any]) -> float:
+    """Actions executed before the first person was found (0 = already from the start pose); nan if none."""
+    firsts = list(result["first_found_action"].values())
+    return float(min(firsts)) if firsts else float("nan")
+
+
+def actions_to_max(result: Dict[str, Any]) -> float:
+    """Minimum number of actions needed to reach the run's maximum of people found (thesis 6.3)."""
+    firsts = list(result["first_found_action"].values())
+    return float(max(firsts)) if firsts else float("nan")
+
+
+def summarize_config(results: List[Dict[str, Any]]) -> Dict[str, Any]:
+    """Metrics of the runs of one (world, scenario, policy)."""
+    if not results:
+        raise ValueError("no results")
+    n_true = int(results[0]["n_true_people"])
+    found = [int(r["people_found"]) for r in results]
+    fps = [int(r["false_people"]) for r in results]
+    firsts = [actions_to_first(r) for r in results]
+    firsts = [f for f in firsts if not math.isnan(f)]
+    maxes = [actions_to_max(r) for r in results]
+    maxes = [m for m in maxes if not math.isnan(m)]
+    return {
+        "runs": len(results),
+        "n_true_people": n_true,
+        "people_found": mean_std(found),
+        "all_found_fraction": (sum(1 for f in found if f >= n_true) / len(found)) if n_true else float("nan"),
+        "accuracy": accuracy_eq_6_1(found, n_true, fps),
+        "false_people": mean_std(fps),
+        "runs_with_false_people": sum(1 for f in fps if f > 0),
+        "actions_total": mean_std([r["actions"] for r in results]),
+        "actions_to_first_detection": mean_std(firsts),
+        "actions_to_max_people": mean_std(maxes),
+        "sim_time_s": mean_std([r["sim_time"] for r in results]),
+        "wall_time_s": mean_std([r["wall_time"] for r in results]),
+        "distance_m": mean_std([r["distance"] for r in results]),
+        "collisions": mean_std([r["collisions"] for r in results]),
+    }
+
+
+def distance_confidence_correlation(pairs: Sequence[Sequence[float]]) -> Dict[str, float]:
+    """Thesis 6.4.8: Pearson correlation and least-squares line of confidence vs robot-person distance."""
+    a = np.asarray(pairs, dtype=float).reshape(-1, 2)
+    out = {"n": int(a.shape[0]), "correlation": float("nan"), "slope": float("nan"), "intercept": float("nan")}
+    if a.shape[0] >= 3 and np.std(a[:, 0]) > 0 and np.std(a[:, 1]) > 0:
+        out["correlation"] = float(np.corrcoef(a[:, 0], a[:, 1])[0, 1])
+        slope, intercept = np.polyfit(a[:, 0], a[:, 1], 1)
+        out["slope"], out["intercept"] = float(slope), float(intercept)
+    return out
