@@ -1,0 +1,73 @@
+<?xml version="1.0"?>
+<!-- The real TIAGo / TIAGo++: perception (leg classifier + detector) and the active-perception
+     policy on the robot's own topics. No simulator and no nav_server: the robot's driver publishes
+     /scan_raw, /mobile_base_controller/odom and tf; PAL's localisation publishes /map and
+     map -> odom; PAL's move_base serves the /move_base action.
+       roslaunch social_active_perception tiago.launch dry_run:=true           (perceive + decide only)
+       roslaunch social_active_perception tiago.launch rviz:=true              (also RViz on this display)
+       roslaunch social_active_perception tiago.launch record:=true record_out:=/tmp/run1   (headless MP4)
+     Nodes: leg_classifier (scan -> scan_likely, scan_undefined, points_likely, points_undefined),
+     the detector (perception.launch), active_perception_policy (policy/decision, policy/goal,
+     policy/clusters, policy/memory; goals to move_base unless dry_run). -->
+<launch>
+  <arg name="scan" default="/scan_raw" doc="the base laser (TIAGo: /scan_raw, Listing 5.1)"/>
+  <arg name="odom" default="/mobile_base_controller/odom" doc="wheel odometry (the policy itself uses tf map -> base_footprint)"/>
+  <arg name="map" default="/map" doc="OccupancyGrid of PAL's localisation (map_server, latched)"/>
+  <arg name="move_base" default="/move_base" doc="PAL's move_base action"/>
+  <arg name="scenario" default="DISCOVER" doc="DISCOVER | DANGER (thesis Eq 5.8)"/>
+  <arg name="policy" default="deterministic" doc="deterministic (learned | dqn: learning issue)"/>
+  <arg name="preset" default="social" doc="config/policy.yaml preset: thesis_examples | table_5_23 | social"/>
+  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
+  <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
+  <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
+  <arg name="conf_thresh" default="0.35" doc="minimum detection confidence (thesis 0.35)"/>
+  <arg name="dry_run" default="false" doc="only perceive and publish decisions: no goal is sent to move_base"/>
+  <arg name="max_actions" default="20"/>
+  <arg name="max_time" default="600.0" doc="s"/>
+  <arg name="log_file" default="" doc="JSON-lines step log of the policy (empty: none)"/>
+  <arg name="rviz" default="false" doc="start RViz with rviz/active_perception.rviz on $DISPLAY"/>
+  <arg name="record" default="false" doc="record RViz headlessly (record_rviz: Xvfb + ffmpeg) until shutdown"/>
+  <arg name="record_out" default="" doc="folder of the recording (empty: runs/rviz-TIMESTAMP in the package)"/>
+  <arg name="use_sim_time" default="false" doc="true only to replay a bag with --clock or to try this file on the simulator"/>
+  <arg name="footprint_diameter" default="0.55" doc="m, TIAGo base footprint (radius 0.275 m) drawn in RViz"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+
+  <include file="$(find social_active_perception)/launch/perception.launch">
+    <arg name="scan" value="$(arg scan)"/>
+    <arg name="preset" value="$(arg classifier_preset)"/>
+    <arg name="detector" value="$(arg detector)"/>
+    <arg name="hybrid" value="$(arg hybrid)"/>
+    <arg name="checkpoint" value="$(arg checkpoint)"/>
+    <arg name="conf_thresh" value="$(arg conf_thresh)"/>
+  </include>
+
+  <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="policy" value="$(arg policy)"/>
+    <param name="preset" value="$(arg preset)"/>
+    <param name="dry_run" value="$(arg dry_run)"/>
+    <param name="max_actions" value="$(arg max_actions)"/>
+    <param name="max_time" value="$(arg max_time)"/>
+    <param name="log_file" value="$(arg log_file)"/>
+    <param name="map_frame" value="map"/>
+    <param name="base_frame" value="base_footprint"/>
+    <param name="move_base_action" value="$(arg move_base)"/>
+    <remap from="move_base" to="$(arg move_base)"/>
+    <remap from="map" to="$(arg map)"/>
+    <remap from="odom" to="$(arg odom)"/>
+  </node>
+
+  <!-- RViz on the workstation's display, with the footprint disc (a latched, frame-locked Marker) -->
+  <group if="$(arg rviz)">
+    <node pkg="rviz" type="rviz" name="rviz" args="-d $(find social_active_perception)/rviz/active_perception.rviz"/>
+    <node pkg="rostopic" type="rostopic" name="rviz_footprint"
+          args="pub -l footprint_marker visualization_msgs/Marker '{header: {frame_id: base_footprint}, ns: footprint, id: 0, type: 3, action: 0, pose: {position: {z: -0.05}, orientation: {w: 1.0}}, scale: {x: $(arg footprint_diameter), y: $(arg footprint_diameter), z: 0.02}, color: {r: 1.0, g: 0.65, b: 0.0, a: 0.45}, frame_locked: true}'"/>
+  </group>
+
+  <!-- Headless recording (publishes its own footprint marker) -->
+  <include if="$(arg record)" file="$(find social_active_perception)/launch/record.launch">
+    <arg name="out" value="$(arg record_out)"/>
+  </include>
+</launch>
