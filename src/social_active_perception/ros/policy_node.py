@@ -342,6 +342,12 @@ def main() -> None:
     except (KeyError, ValueError) as e:
         rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
         raise SystemExit(2) from None
-    worker = threading.Thread(target=node.run, name="policy_loop", daemon=True)
+    def loop() -> None:
+        try:
+            node.run()
+        except rospy.ROSInterruptException:
+            pass  # shutdown while sleeping or waiting: nothing to report
+
+    worker = threading.Thread(target=loop, name="policy_loop", daemon=True)
     worker.start()
     rospy.spin()

@@ -145,7 +145,7 @@ def people_markers(people, stamp: rospy.Time, frame: str = "map", lifetime: floa
     for i in range(len(people)):
         rgb = PERSON_KIND_COLORS.get(str(people.kinds[i]), (1.0, 1.0, 1.0))
         for k in range(2):
-            legs.append(Point(float(people.legs[i, k, 0]), float(people.legs[i, k, 1]), 0.3))
+            legs.append(Point(float(people.legs[i, k, 0]), float(people.legs[i, k, 1]), -0.08))  # under the scan points
             colors.append(ColorRGBA(rgb[0], rgb[1], rgb[2], 0.6))
             radii.append(float(people.leg_radii[i, k]))
         t = _marker("sim_people", 1000 + i, Marker.TEXT_VIEW_FACING, frame, stamp, (1.0, 1.0, 1.0, 0.9))
