@@ -14,10 +14,18 @@
   <arg name="log_file" default="" doc="JSON-lines step log (empty: none)"/>
   <arg name="shutdown_when_done" default="false"/>
   <arg name="move_base" default="move_base" doc="MoveBaseAction name (PAL: /move_base)"/>
+  <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
+  <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
+  <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
+  <arg name="conf_thresh" default="0.35" doc="detection confidence threshold (thesis 0.35)"/>
 
   <include file="$(find social_active_perception)/launch/perception.launch">
     <arg name="scan" value="$(arg scan)"/>
     <arg name="preset" value="$(arg classifier_preset)"/>
+    <arg name="detector" value="$(arg detector)"/>
+    <arg name="hybrid" value="$(arg hybrid)"/>
+    <arg name="checkpoint" value="$(arg checkpoint)"/>
+    <arg name="conf_thresh" value="$(arg conf_thresh)"/>
   </include>
 
   <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen"
@@ -28,6 +36,7 @@
     <param name="dry_run" value="$(arg dry_run)"/>
     <param name="max_actions" value="$(arg max_actions)"/>
     <param name="max_time" value="$(arg max_time)"/>
+    <param name="conf_thresh" value="$(arg conf_thresh)"/>
     <param name="log_file" value="$(arg log_file)"/>
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
     <param name="move_base_action" value="$(arg move_base)"/>

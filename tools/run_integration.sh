@@ -17,7 +17,7 @@ passed=0; failed=0; failed_names=()
 
 echo "[integration] roslaunch file checks (pytest)"
 py_log="$LOG_DIR/launch_files.log"
-python -m pytest -q -p no:cacheprovider "$ROOT/test/integration/test_launch_files.py" 2>&1 | tee "$py_log"
+python -m pytest -q -p no:cacheprovider "$ROOT/test/integration/test_launch_files.py" "$ROOT/test/integration/test_demo_scoring.py" 2>&1 | tee "$py_log"
 py_rc=${PIPESTATUS[0]}
 n=$(grep -oP '\b\K[0-9]+(?= passed)' "$py_log" | tail -1); passed=$((passed + ${n:-0}))
 if [ "$py_rc" -ne 0 ]; then

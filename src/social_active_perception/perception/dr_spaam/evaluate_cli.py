@@ -1,0 +1,357 @@
+"""``evaluate_detector`` and ``detect_bag``: offline detector commands (no ROS master, rosbags).
+
+``evaluate_detector`` without a bag runs the full protocol of :mod:`.evaluation` for every shipped
+checkpoint (``models/*.pt``) and rewrites the ``## Detection`` section of docs/RESULTS.md (other
+sections are kept) plus the PR curves in docs/img/detection_pr_real.png. With a bag it scores one
+pipeline on that bag and prints the numbers (``--json`` / ``--png`` to save them).
+
+``detect_bag BAG --scan-topic T --pipeline P --out FILE.jsonl`` writes one JSON line per scan:
+``{"stamp": <header stamp, s>, "frame_id": ..., "detections": [[x, y, confidence], ...]}``
+(x, y in metres in the scan's frame; detections with confidence >= ``--conf-thresh``, default 0).
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from social_active_perception.io_utils import atomic_write_text, package_path
+
+from . import data, evaluation, metrics, sim_scans
+from .detector import Detector
+
+PIPELINE_CHOICES = ("dr_spaam", "hybrid", "hybrid_thesis", "hybrid_adaptive", "template", "drow3")
+DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
+RESULTS = package_path("docs", "RESULTS.md")
+SECTION = "## Detection"
+
+
+def make_pipeline(name: str, checkpoint: Optional[str], classifier: str = "thesis",
+                  device: str = "cpu") -> evaluation.Pipeline:
+    """Pipeline by CLI name: ``hybrid`` uses ``classifier``; ``drow3`` = dr_spaam with the DROW3 model."""
+    if name == "template":
+        return evaluation.Pipeline("template", classifier=classifier)
+    ck = checkpoint
+    if name == "drow3" and not checkpoint:
+        ck = "models/drow3_w0125_s4.pt"
+    ck = ck or DEFAULT_CHECKPOINT
+    if not os.path.isabs(ck) and not os.path.exists(ck):
+        ck = package_path(ck)
+    det = Detector(checkpoint=ck, device=device)
+    if name in ("dr_spaam", "drow3"):
+        return evaluation.Pipeline("dr_spaam", det)
+    cls = name.split("_", 1)[1] if "_" in name else classifier
+    return evaluation.Pipeline("hybrid", det, classifier=cls)
+
+
+def _fmt(v: Any, nd: int = 3) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    if isinstance(v, float):
+        return ("%%.%df" % nd) % v
+    return str(v)
+
+
+def replace_section(text: str, section: str, body: str) -> str:
+    """Replace (or append) the markdown section starting with ``section`` up to the next ``## ``."""
+    lines = text.splitlines(keepends=True)
+    start = next((i for i, ln in enumerate(lines) if ln.rstrip() == section), None)
+    new = body if body.endswith("\n") else body + "\n"
+    if start is None:
+        head = text if not text or text.endswith("\n") else text + "\n"
+        if not head:
+            head = "# Results\n\n"
+        return head + ("\n" if not head.endswith("\n\n") else "") + new
+    end = next((j for j in range(start + 1, len(lines)) if lines[j].startswith("## ")), len(lines))
+    tail = "".join(lines[end:])
+    return "".join(lines[:start]) + new + ("\n" + tail if tail else "")
+
+
+# --------------------------------------------------------------------------- single bag
+def _gt_reader(bag: str, scan_topic: str, gt_topic: str, assign: str) -> List[data.LabelledScan]:
+    return data.read_labelled(bag, scan_topic, gt_topic, assign=assign)
+
+
+def evaluate_one(argv: Sequence[str]) -> None:
+    ap = argparse.ArgumentParser(prog="evaluate_detector BAG")
+    ap.add_argument("bag")
+    ap.add_argument("--scan-topic", default=data.EVAL_SCAN_TOPIC)
+    ap.add_argument("--gt-topic", default=data.EVAL_GT_TOPIC,
+                    help="geometry_msgs/PoseArray or leg_tracker/Person (definition read from the bag)")
+    ap.add_argument("--assign", default="latest_before", choices=("latest_before", "order", "nearest_stamp"))
+    ap.add_argument("--fov-min", type=float, default=None, help="deg; with --fov-max restricts dets and GT")
+    ap.add_argument("--fov-max", type=float, default=None)
+    ap.add_argument("--pipeline", default="hybrid", choices=PIPELINE_CHOICES)
+    ap.add_argument("--classifier", default="thesis", choices=("thesis", "adaptive"))
+    ap.add_argument("--checkpoint", default=None)
+    ap.add_argument("--conf-thresh", type=float, default=evaluation.CONF_THRESH)
+    ap.add_argument("--json", default=None, help="write the numbers to this JSON file")
+    ap.add_argument("--png", default=None, help="write the PR curve (0.5 m) to this PNG")
+    args = ap.parse_args(list(argv))
+    import torch
+
+    torch.set_num_threads(1)
+    fov = (args.fov_min, args.fov_max) if args.fov_min is not None and args.fov_max is not None else None
+    items = _gt_reader(args.bag, args.scan_topic, args.gt_topic, args.assign)
+    p = make_pipeline(args.pipeline, args.checkpoint, args.classifier)
+    res = evaluation.evaluate_real_bag([p], items, fov)[p.name].summary(args.conf_thresh)
+    t = res["table"]
+    print("%s on %s (%d scans, %d GT, window %s)" % (p.name, os.path.basename(args.bag), res["scans"], res["gt"], fov))
+    print("AP0.3 %s  AP0.5 %s" % (_fmt(res["ap_0.3"]), _fmt(res["ap_0.5"])))
+    print("at conf >= %.2f, 0.5 m: precision %s recall %s accuracy %s" % (
+        args.conf_thresh, _fmt(t["precision"]), _fmt(t["recall"]), _fmt(t["accuracy"])))
+    print("confusion [[TN, FP], [FN, TP]] = [[%d, %d], [%d, %d]]" % (t["tn"], t["fp"], t["fn"], t["tp"]))
+    print("ms/scan detector %s classifier %s" % (_fmt(evaluation.timing(p)["detector_mean"], 2),
+                                                  _fmt(evaluation.timing(p)["classifier_mean"], 2)))
+    if args.png and "curve_0.5" in res:
+        plot_pr({p.name: res["curve_0.5"]}, args.png, "PR curve (0.5 m): %s" % os.path.basename(args.bag))
+    if args.json:
+        from social_active_perception.io_utils import atomic_write_json
+
+        atomic_write_json(args.json, {k: v for k, v in res.items() if not k.startswith("curve")})
+
+
+def plot_pr(curves: Dict[str, Dict[str, np.ndarray]], path: str, title: str) -> None:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from social_active_perception.io_utils import atomic_write_bytes
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=90)
+    for name, c in curves.items():
+        ax.plot(c["recalls"], c["precisions"], label=name, lw=1.3)
+    ax.set_xlabel("recall")
+    ax.set_ylabel("precision")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+# --------------------------------------------------------------------------- full report
+def shipped_models() -> List[str]:
+    return sorted(glob.glob(package_path("models", "*.pt")))
+
+
+def _label(path: str, det: Detector) -> str:
+    return "%s x%g s%d" % ("DR-SPAAM" if det.model_name == "dr_spaam" else "DROW3",
+                           det.network_config.width, det.stride)
+
+
+def full_report(argv: Sequence[str]) -> None:
+    ap = argparse.ArgumentParser(prog="evaluate_detector", description="full protocol -> docs/RESULTS.md")
+    ap.add_argument("--models", nargs="*", default=None, help="checkpoints (default models/*.pt)")
+    ap.add_argument("--seeds", type=int, default=5, help="simulated episodes per scene")
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated s per episode")
+    ap.add_argument("--results", default=RESULTS)
+    ap.add_argument("--png", default=package_path("docs", "img", "detection_pr_real.png"))
+    ap.add_argument("--no-real", action="store_true")
+    args = ap.parse_args(list(argv))
+    import torch
+
+    torch.set_num_threads(1)
+    t_start = time.monotonic()
+    models = args.models or shipped_models()
+    if not models:
+        raise SystemExit("no checkpoint in models/; train one with scripts/train_detector")
+    dets = [(m, Detector(checkpoint=m)) for m in models]
+
+    def pipes(det: Detector) -> List[evaluation.Pipeline]:
+        return [evaluation.Pipeline("dr_spaam", det), evaluation.Pipeline("hybrid", det, "thesis"),
+                evaluation.Pipeline("hybrid", det, "adaptive")]
+
+    # data sets
+    real_items = None
+    if not args.no_real and os.path.isfile(data.real_path(data.EVAL_BAG)):
+        real_items = data.read_evaluation()
+    rng = np.random.default_rng(7)
+    base = sim_scans.EVAL_SEED_BASE
+    seeds = list(range(base, base + args.seeds))
+    held = []
+    for w in sim_scans.HELD_OUT_WORLDS:
+        held += evaluation.sim_episodes(w, seeds, duration=4.0, eval_every=4, warmup=8, pose="random", rng=rng)
+    held_lt = []
+    for w in sim_scans.HELD_OUT_WORLDS:
+        held_lt += evaluation.sim_episodes(w, [s + 50 for s in seeds], duration=4.0, eval_every=4, warmup=8,
+                                          pose="random", rng=rng, layout="leg_tracker")
+    ch4: Dict[str, List[evaluation.Episode]] = {}
+    for w in sim_scans.CHAPTER4_WORLDS:
+        eps = evaluation.sim_episodes(w, seeds[:2] if w == "simple_office" else seeds, duration=args.duration,
+                                     eval_every=5, warmup=5, pose="start", rng=rng)
+        if w == "simple_office":  # thesis 4.4.3: several configurations -> also random poses
+            eps += evaluation.sim_episodes(w, [s + 20 for s in seeds], duration=args.duration, eval_every=5,
+                                          warmup=5, pose="random", rng=rng)
+        ch4[w] = eps
+    tmpl = evaluation.Pipeline("template", classifier="adaptive")
+    tmpl_t = evaluation.Pipeline("template", classifier="thesis")
+
+    rows_real: List[str] = []
+    rows_sim: List[str] = []
+    rows_speed: List[str] = []
+    tables: Dict[str, List[str]] = {w: [] for w in ch4}
+    curves: Dict[str, Dict[str, np.ndarray]] = {}
+    for path, det in dets:
+        label = _label(path, det)
+        # real
+        if real_items is not None:
+            ps = pipes(det)
+            res = evaluation.evaluate_real_bag(ps, real_items, data.EVAL_FOV_DEG)
+            for p in ps:
+                s = res[p.name].summary()
+                t = s["table"]
+                rows_real.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                    label, p.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2),
+                    _fmt(t["recall"], 2), _fmt(s.get("peak_f1_0.5"), 2),
+                    _fmt(evaluation.timing(p)["detector_mean"], 2)))
+                if "curve_0.5" in s:
+                    curves["%s %s" % (label, p.name)] = s["curve_0.5"]
+        # held-out sim
+        for tag, eps in (("TIAGo 626 beams", held), ("270 deg 768 beams", held_lt)):
+            ps = pipes(det)
+            res = evaluation.evaluate_episodes(ps, eps)
+            for p in ps:
+                s = res[p.name].summary()
+                t = s["table"]
+                rows_sim.append("| %s | %s | %s | %s | %s | %s | %s |" % (
+                    label, tag, p.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2),
+                    _fmt(t["recall"], 2)))
+                if tag.startswith("TIAGo"):
+                    tm = evaluation.timing(p)
+                    rows_speed.append("| %s | %s | %s | %s |" % (label, p.name, _fmt(tm["detector_mean"], 2),
+                                                                 _fmt(tm["classifier_mean"], 3)))
+        # chapter 4 scenes
+        for w, eps in ch4.items():
+            ps = pipes(det)
+            res = evaluation.evaluate_episodes(ps, eps)
+            for p in ps:
+                s = res[p.name].summary()
+                t = s["table"]
+                tables[w].append("| %s | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
+                    label, p.name, t["tp"], t["fp"], t["fn"], _fmt(t["precision"], 2), _fmt(t["recall"], 2),
+                    _fmt(t["accuracy"], 2), _fmt(s["fp_per_scan"], 2), _fmt(s["ap_0.5"])))
+    # template-only baselines
+    if real_items is not None:
+        for tp in (tmpl_t, tmpl):
+            s = evaluation.evaluate_real_bag([tp], real_items, data.EVAL_FOV_DEG)[tp.name].summary()
+            t = s["table"]
+            rows_real.append("| template only | %s | %s | %s | %s | %s | %s | - |" % (
+                tp.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2), _fmt(t["recall"], 2),
+                _fmt(s.get("peak_f1_0.5"), 2)))
+    for w, eps in ch4.items():
+        for tp in (tmpl_t, tmpl):
+            s = evaluation.evaluate_episodes([tp], eps)[tp.name].summary()
+            t = s["table"]
+            tables[w].append("| template only | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
+                tp.name, t["tp"], t["fp"], t["fn"], _fmt(t["precision"], 2), _fmt(t["recall"], 2),
+                _fmt(t["accuracy"], 2), _fmt(s["fp_per_scan"], 2), _fmt(s["ap_0.5"])))
+    if curves:
+        plot_pr(curves, args.png, "general_tracking_moving_1, bearing -80..+12 deg, AP at 0.5 m")
+
+    n_real = len(real_items) if real_items is not None else 0
+    n_gt_real = sum(len(it.xy[metrics.bearing_mask(it.xy, data.EVAL_FOV_DEG)]) for it in real_items or [])
+    cmd = "scripts/evaluate_detector " + " ".join(shlex.quote(a) for a in argv)
+    head = "| model | pipeline | AP0.3 | AP0.5 | P@0.35 | R@0.35 | peak F1 | ms/scan (detector) |\n|---|---|---|---|---|---|---|---|"
+    lines = [SECTION, "",
+             "Measured by `%s` (%.0f s, one CPU thread, torch %s; %s). Models: %s (cards in models/README.md). "
+             "Pipelines: `dr_spaam` = the detector on the raw scan (\"DR-SPAAM only\"); `hybrid_<preset>` = the "
+             "template leg classifier (preset `thesis` or `adaptive`) and the detector on its scan_likely "
+             "(\"pre-processing + DR-SPAAM\", thesis 4.4); `template` = the classifier's LIKELY groups alone."
+             % (cmd.strip(), time.monotonic() - t_start, torch.__version__, time.strftime("%Y-%m-%d"),
+                ", ".join("`%s`" % os.path.relpath(m, package_path()) for m, _ in dets)), ""]
+    if real_items is not None:
+        lines += ["### Real data: general_tracking_moving_1 (hand-annotated, never trained on)", "",
+                  "%d scans (768 beams, 270 deg), %d annotated people inside the bearing window **-80..+12 deg**; "
+                  "detections and ground truth are both restricted to that window (the benchmark protocol of "
+                  "../shared/data/README.md); scans without annotation count as empty. AP: Hungarian matching per "
+                  "scan within 0.3 / 0.5 m, area under the PR curve. P/R at confidence >= 0.35 within 0.5 m. "
+                  "For scale: DR-SPAAM reports AP0.5 0.723 on the DROW test set (another scanner); issue goal "
+                  "AP0.5 >= 0.75." % (n_real, n_gt_real), "", head] + rows_real + ["",
+                  "![PR curves](img/detection_pr_real.png)", ""]
+    lines += ["### Simulated, held-out worlds and seeds", "",
+              "Worlds %s (never used for training), seeds from %d up (training seeds are < %d), robot at random "
+              "free poses near people, standing still, 4 s at 10 Hz per episode, every 4th scan scored after "
+              "0.8 s. Ground truth: people within 8 m hit by >= 3 beams; other people are don't-care "
+              "(detections within 0.5 m of them are dropped). Two laser layouts: the TIAGo (thesis Listing 5.1, "
+              "N(0, 0.06 m) noise) and a 270 deg / 768-beam scanner like the real bags."
+              % (", ".join(sim_scans.HELD_OUT_WORLDS), base, base), "",
+              "| model | laser | pipeline | AP0.3 | AP0.5 | P@0.35 | R@0.35 |", "|---|---|---|---|---|---|---|"]
+    lines += rows_sim + [""]
+    thesis = {"crowded_people_only": ("Table 4.1 (crowded)", "P 1.00 / R 0.70 / A 0.70", "P 1.00 / R 0.35 / A 0.35"),
+              "simple_office": ("Table 4.2 (simple office)", "P 0.67 / R 0.82 / A 0.58", "P 1.00 / R 0.68 / A 0.68"),
+              "no_people": ("4.4.2 (no people)", "over-detects (no table)", "no detection")}
+    lines += ["### Thesis Tables 4.1 / 4.2 in the simulator (chapter-4 scenes)", "",
+              "Confidence >= 0.35 (thesis), matched within 0.5 m, TN = 0 so accuracy = TP / (TP + FP + FN) as in "
+              "the thesis tables. Robot at the world's start pose (thesis 4.4), people moving; simple_office also "
+              "from random poses (the thesis summed several configurations). Ground truth and don't-care as above "
+              "(issue goal: hybrid precision >= 0.95 with recall >= 0.90 for people within 8 m with >= 3 beams). "
+              "Held-out seeds; note that crowded_people_only and no_people are among the training worlds "
+              "(other seeds), simple_office is not.", ""]
+    for w, rows in tables.items():
+        n_sc = sum(1 for ep in ch4[w] for f in ep.frames if f.scored)
+        title, t_only, t_hyb = thesis[w]
+        lines += ["#### %s: `%s`, %d scored scans" % (title, w, n_sc), "",
+                  "Thesis: DR-SPAAM only %s; pre-processing + DR-SPAAM %s." % (t_only, t_hyb), "",
+                  "| model | pipeline | TP | FP | FN | precision | recall | accuracy | FP/scan | AP0.5 |",
+                  "|---|---|---|---|---|---|---|---|---|---|"] + rows + [""]
+    lines += ["### Speed", "",
+              "Mean wall time per scan measured during the held-out TIAGo episodes (626 beams, one thread); "
+              "the ms column of the real-data table is the 768-beam scan. Controlled benchmark: docs/BENCHMARKS.md.",
+              "", "| model | pipeline | detector ms/scan | classifier ms/scan |", "|---|---|---|---|"]
+    lines += rows_speed + [""]
+    old = open(args.results, encoding="utf-8").read() if os.path.isfile(args.results) else ""
+    atomic_write_text(args.results, replace_section(old, SECTION, "\n".join(lines)))
+    print("wrote %s (section %s) in %.0f s" % (args.results, SECTION, time.monotonic() - t_start))
+
+
+def evaluate_main(argv: Optional[List[str]] = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and not argv[0].startswith("-"):
+        evaluate_one(argv)
+    else:
+        full_report(argv)
+
+
+# --------------------------------------------------------------------------- detect_bag
+def detect_main(argv: Optional[List[str]] = None) -> None:
+    ap = argparse.ArgumentParser(prog="detect_bag", description="detections of every scan of a bag -> JSONL")
+    ap.add_argument("bag")
+    ap.add_argument("--scan-topic", required=True)
+    ap.add_argument("--pipeline", default="hybrid", choices=PIPELINE_CHOICES)
+    ap.add_argument("--classifier", default="thesis", choices=("thesis", "adaptive"))
+    ap.add_argument("--checkpoint", default=None)
+    ap.add_argument("--conf-thresh", type=float, default=0.0)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    p = make_pipeline(args.pipeline, args.checkpoint, args.classifier)
+    scans = data.read_scans(args.bag, args.scan_topic)
+    lines = []
+    for s in scans:  # loop over scans
+        xy, conf = p(s.ranges, s.angles, s.range_min, s.range_max)
+        keep = np.asarray(conf) >= args.conf_thresh
+        dets = [[round(float(x), 4), round(float(y), 4), round(float(c), 4)]
+                for (x, y), c in zip(np.asarray(xy)[keep], np.asarray(conf)[keep])]
+        lines.append(json.dumps({"stamp": s.stamp, "frame_id": s.frame_id, "detections": dets}))
+    atomic_write_text(args.out, "\n".join(lines) + ("\n" if lines else ""))
+    print("%s: %d scans -> %s" % (args.bag, len(scans), args.out))
+

@@ -1,0 +1,288 @@
+"""Labelled scans from the simulator core, for training and evaluating the detector.
+
+Ground truth comes from :meth:`Simulator.people` (``map`` frame) and is transformed into the laser
+frame (``base_laser_link``) of the scan with :meth:`Simulator.laser_pose`::
+
+    p_laser = R(-theta) (p_map - t),      (t, theta) = laser pose in map
+
+Sources of variety (all drawn from an explicit ``numpy.random.Generator``):
+
+- worlds: the shipped ``worlds/*.yaml`` and procedurally drawn rooms (:func:`random_world`:
+  room size, furniture and poles from the world's obstacle presets -- leg-like distractors --,
+  standing people, crowds of walkers);
+- robot poses (:func:`sample_robot_pose`): near a random person (0.6-8 m, the person inside the
+  field of view) or anywhere free in sight of the world's start pose; simulated seconds between
+  samples so people move;
+- laser layouts (:data:`LASER_LAYOUTS`): the TIAGo base laser (thesis Listing 5.1, 626 beams,
+  207 deg, N(0, 0.06 m) noise), the 768-beam 270 deg scanner of the leg_tracker bags, a 512-beam
+  180 deg 5.6 m scanner, each with its noise, so the metric cutouts see other resolutions / FoVs.
+
+A *sample* is a short sequence of consecutive scans (10 Hz) of one scanner with the people of the
+last scan (DR-SPAAM is trained on sequences). :func:`visible_people` counts the beams that hit a
+person's legs (used for the "at least 3 beams" ground-truth rule of the evaluation).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from social_active_perception.sim.simulator import SimConfig, Simulator, load_sim_config
+from social_active_perception.sim.world import (
+    OBSTACLE_PRESETS,
+    World,
+    WorldError,
+    load_world,
+    world_from_dict,
+)
+
+LASER_LAYOUTS: Dict[str, Dict[str, Any]] = {
+    # TIAGo base laser, thesis Listing 5.1 + PAL's Gazebo noise (config/sim.yaml defaults)
+    "tiago": {},
+    # leg_tracker bags: 768 beams over 270 deg, 11 m (noise of a Hokuyo-class scanner, a few cm)
+    "leg_tracker": {"n_beams": 768, "angle_min": -2.35619449, "angle_max": 2.35, "range_min": 0.03,
+                    "range_max": 11.0, "noise_sigma": 0.02, "dropout_prob": 0.01},
+    # demo_stationary_simple_environment-like: 512 beams over 180 deg, 5.6 m
+    "hokuyo_180": {"n_beams": 512, "angle_min": -1.5707963, "angle_max": 1.5647, "range_min": 0.02,
+                   "range_max": 5.6, "noise_sigma": 0.015, "dropout_prob": 0.01},
+}
+"""Laser layouts (overrides of the simulator's :class:`LaserConfig`) used to generate scans."""
+
+TRAIN_WORLDS = ("airport_terminal", "crowded_people_only", "no_people", "lab_double_occlusion",
+                "lab_occlusion_object", "lab_only_obstacles", "lab_queue")
+"""Shipped worlds the detectors are trained on (besides random rooms)."""
+HELD_OUT_WORLDS = ("simple_office", "lab_group_vs_single", "lab_occlusion_target")
+"""Shipped worlds never used for training (evaluation only)."""
+CHAPTER4_WORLDS = ("crowded_people_only", "no_people", "simple_office")
+"""The scenes of thesis 4.4 (Tables 4.1 / 4.2); evaluated with seeds >= :data:`EVAL_SEED_BASE`."""
+EVAL_SEED_BASE = 100000
+"""Seeds at or above this are reserved for evaluation; training uses smaller seeds."""
+
+
+def sim_config(layout: str = "tiago", base: Optional[SimConfig] = None) -> SimConfig:
+    """The simulator configuration (``config/sim.yaml``) with the laser replaced by ``layout``."""
+    base = base or load_sim_config()
+    if layout not in LASER_LAYOUTS:
+        raise ValueError("unknown laser layout %r (have %s)" % (layout, sorted(LASER_LAYOUTS)))
+    laser = dataclasses.replace(base.laser, **LASER_LAYOUTS[layout])
+    return dataclasses.replace(base, laser=laser)
+
+
+def to_laser_frame(points_map: Any, laser_pose: Sequence[float]) -> np.ndarray:
+    """Points (M, 2) from ``map`` into the laser frame whose pose in ``map`` is ``(x, y, theta)``."""
+    p = np.asarray(points_map, dtype=np.float64).reshape(-1, 2)
+    x, y, th = float(laser_pose[0]), float(laser_pose[1]), float(laser_pose[2])
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = p[:, 0] - x, p[:, 1] - y
+    return np.stack((c * dx + s * dy, -s * dx + c * dy), axis=1)
+
+
+def people_in_laser_frame(sim: Simulator) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(centres (M, 2), legs (M, 2, 2), leg_radii (M, 2))`` of every person in the laser frame."""
+    ps = sim.people()
+    pose = sim.laser_pose()
+    centres = to_laser_frame(ps.positions, pose)
+    legs = to_laser_frame(ps.legs.reshape(-1, 2), pose).reshape(-1, 2, 2)
+    return centres, legs, np.asarray(ps.leg_radii, dtype=np.float64).reshape(-1, 2)
+
+
+def visible_people(ranges: Any, angles: Any, legs: Any, leg_radii: Any, tolerance: float = 0.12) -> np.ndarray:
+    """Beams (M,) that hit each person: returns within ``leg radius + tolerance`` of one of its legs.
+
+    ``tolerance`` covers the range noise (2 sigma of the TIAGo's 0.06 m). Invalid beams never count.
+    """
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    a = np.asarray(angles, dtype=np.float64).reshape(-1)
+    legs = np.asarray(legs, dtype=np.float64).reshape(-1, 2, 2)
+    rad = np.asarray(leg_radii, dtype=np.float64).reshape(-1, 2)
+    if legs.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    ok = np.isfinite(r) & (r > 0)
+    pts = np.stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])), axis=1)
+    flat = legs.reshape(-1, 2)
+    d = np.hypot(pts[:, None, 0] - flat[None, :, 0], pts[:, None, 1] - flat[None, :, 1]) - rad.reshape(1, -1)
+    hit = (d <= tolerance).reshape(len(pts), legs.shape[0], 2).any(axis=2)  # (beams, people)
+    return hit.sum(axis=0).astype(np.int64)
+
+
+def random_world(rng: np.random.Generator, name: str = "random_room") -> World:
+    """A procedurally drawn closed room with furniture/poles, standing people and walkers.
+
+    Size 5-18 x 4-14 m; 0-12 obstacles of random preset kinds (poles and bins are leg-like
+    distractors); 0-8 standing people and 0-10 walkers. Retries until the world validates.
+    """
+    kinds = sorted(OBSTACLE_PRESETS)
+    for _attempt in range(50):
+        w, h = float(rng.uniform(5.0, 18.0)), float(rng.uniform(4.0, 14.0))
+        data: Dict[str, Any] = {
+            "name": name,
+            "bounds": [-0.5, -0.5, w + 0.5, h + 0.5],
+            "robot": {"start": [0.8, h / 2.0, 0.0]},
+            "walls": [{"points": [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]], "closed": True}],
+            "obstacles": [],
+            "people": [],
+        }
+        for _ in range(int(rng.integers(0, 13))):
+            data["obstacles"].append({
+                "kind": kinds[int(rng.integers(len(kinds)))],
+                "center": [float(rng.uniform(0.6, w - 0.6)), float(rng.uniform(0.6, h - 0.6))],
+                "yaw": float(rng.uniform(-math.pi, math.pi)),
+            })
+        try:
+            base = world_from_dict(data, source="<random>")
+        except WorldError:
+            continue
+        if base.clearance(base.robot_start[None, :2])[0] < 0.4:
+            continue
+        standing: List[List[float]] = []
+        for _ in range(int(rng.integers(0, 9))):
+            for _t in range(20):
+                p = np.array([rng.uniform(0.5, w - 0.5), rng.uniform(0.5, h - 0.5)])
+                if base.clearance(p[None])[0] < 0.45 or np.hypot(*(p - base.robot_start[:2])) < 0.8:
+                    continue
+                if standing and np.min(np.hypot(*(np.asarray(standing) - p).T)) < 0.7:
+                    continue
+                standing.append(p.tolist())
+                break
+        if standing:
+            data["people"].append({"kind": "standing", "positions": standing,
+                                   "yaw": float(rng.uniform(-math.pi, math.pi))})
+        n_walk = int(rng.integers(0, 11))
+        if n_walk:
+            data["people"].append({"kind": "crowd", "count": n_walk, "area": [0.3, 0.3, w - 0.3, h - 0.3],
+                                   "n_waypoints": 4})
+        try:
+            world = world_from_dict(data, source="<random>")
+            Simulator(world, seed=0)  # crowd placement can fail in a cluttered room
+        except WorldError:
+            continue
+        return world
+    raise WorldError("could not draw a valid random world in 50 attempts")
+
+
+def sample_robot_pose(sim: Simulator, rng: np.random.Generator, near_person_prob: float = 0.7,
+                      max_range: float = 8.0) -> Optional[np.ndarray]:
+    """A free ``base_footprint`` pose in ``map``: near a random person (it in the FoV) or in sight of
+    the world's start. None when nothing free was found."""
+    world = sim.world
+    ps = sim.people()
+    legs = ps.legs.reshape(-1, 2)
+    fov = sim.laser.config.angle_max - sim.laser.config.angle_min
+    xmin, ymin, xmax, ymax = world.bounds
+    for _ in range(40):
+        if len(ps) and rng.random() < near_person_prob:
+            target = ps.positions[int(rng.integers(len(ps)))]
+            d = rng.uniform(0.6, max_range)
+            b = rng.uniform(-math.pi, math.pi)
+            p = target + d * np.array([math.cos(b), math.sin(b)])
+            look = math.atan2(target[1] - p[1], target[0] - p[0])
+            yaw = look + rng.uniform(-0.4, 0.4) * min(fov, 2 * math.pi)
+            anchor = target
+        else:
+            p = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)])
+            yaw = rng.uniform(-math.pi, math.pi)
+            anchor = world.robot_start[:2]
+        if world.clearance(p[None])[0] < 0.4:
+            continue
+        if legs.shape[0] and np.min(np.hypot(legs[:, 0] - p[0], legs[:, 1] - p[1])) < 0.45:
+            continue
+        if np.hypot(*(anchor - p)) > 0.05 and not world.line_of_sight(p[None], np.asarray(anchor)[None])[0]:
+            continue
+        return np.array([p[0], p[1], math.atan2(math.sin(yaw), math.cos(yaw))])
+    return None
+
+
+@dataclass
+class SimSample:
+    """Consecutive scans (T, N) of one simulated scanner (raw: inf = no return) + its last-scan truth."""
+
+    ranges: np.ndarray
+    angles: np.ndarray
+    range_min: float
+    range_max: float
+    people: np.ndarray  # (M, 2) person centres, laser frame of the last scan
+    legs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    leg_radii: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    source: str = ""
+
+
+def simulate_samples(
+    world: Any,
+    seed: int,
+    n_samples: int,
+    rng: np.random.Generator,
+    seq_len: int = 1,
+    layout: str = "tiago",
+    move_prob: float = 0.5,
+    gap_steps: Tuple[int, int] = (4, 40),
+    source: str = "",
+) -> List[SimSample]:
+    """``n_samples`` samples of ``seq_len`` consecutive 10 Hz scans in one world (name, path or World).
+
+    Between samples the world runs 0.2-2 s (``gap_steps`` of 0.05 s) and the robot is teleported to
+    a new pose (:func:`sample_robot_pose`); during a sample it stands still or (``move_prob``) drives
+    with a random small velocity.
+    """
+    w = world if isinstance(world, World) else load_world(world)
+    sim = Simulator(w, sim_config(layout), seed=int(seed))
+    cfg = sim.laser.config
+    angles = cfg.angles()
+    steps_per_scan = max(1, int(round(cfg.scan_time / sim.config.dt)))
+    out: List[SimSample] = []
+    tag = source or "%s/%s/seed%d" % (w.name, layout, seed)
+    for _ in range(int(n_samples)):
+        for _s in range(int(rng.integers(gap_steps[0], gap_steps[1] + 1))):
+            sim.step()
+        pose = sample_robot_pose(sim, rng)
+        if pose is None:
+            continue
+        sim.teleport(*pose)
+        moving = rng.random() < move_prob
+        v, om = (float(rng.uniform(0.0, 0.6)), float(rng.uniform(-0.6, 0.6))) if moving else (0.0, 0.0)
+        scans = []
+        for t in range(int(seq_len)):
+            if t:
+                for _s in range(steps_per_scan):
+                    sim.step(cmd_v=v, cmd_w=om)
+            scans.append(sim.scan())
+        centres, legs, radii = people_in_laser_frame(sim)
+        out.append(SimSample(np.stack(scans).astype(np.float32), angles.copy(), float(cfg.range_min),
+                             float(cfg.range_max), centres, legs, radii, tag))
+    return out
+
+
+def generate_training_sim(
+    rng: np.random.Generator,
+    n_random_worlds: int = 40,
+    samples_per_world: int = 60,
+    seq_len: int = 1,
+    worlds: Sequence[str] = TRAIN_WORLDS,
+    layouts: Sequence[str] = ("tiago", "tiago", "leg_tracker", "hokuyo_180"),
+    progress: bool = False,
+) -> List[SimSample]:
+    """The simulated part of the training set: shipped training worlds + random rooms.
+
+    Every world is run with a seed drawn below :data:`EVAL_SEED_BASE` and a laser layout drawn from
+    ``layouts`` (repeat an entry to weight it). Never touches :data:`HELD_OUT_WORLDS`.
+    """
+    jobs: List[Tuple[Any, str]] = []
+    for i in range(int(n_random_worlds)):
+        jobs.append((random_world(rng, name="random_%d" % i), layouts[int(rng.integers(len(layouts)))]))
+    for name in worlds:
+        if name in HELD_OUT_WORLDS:
+            raise ValueError("%s is held out for evaluation" % name)
+        for layout in sorted(set(layouts)):
+            jobs.append((name, layout))
+    it: Any = jobs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(jobs, desc="simulating", unit="world", leave=False)
+    out: List[SimSample] = []
+    for world, layout in it:
+        seed = int(rng.integers(0, EVAL_SEED_BASE))
+        out.extend(simulate_samples(world, seed, samples_per_world, rng, seq_len=seq_len, layout=layout))
+    return out

@@ -1,0 +1,139 @@
+"""``train_detector``: train a DROW3 / DR-SPAAM checkpoint (see :mod:`.training`), no ROS needed.
+
+Example (the shipped fast DROW3, then DR-SPAAM fine-tuned from it; models/README.md)::
+
+    scripts/train_detector --preset fast_drow3 --steps 3000 --out models/drow3_w0125_s4.pt
+    scripts/train_detector --preset fast --init models/drow3_w0125_s4.pt --seq-len 3 --steps 800 \\
+        --out models/dr_spaam_w0125_s4.pt
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+import torch
+
+from social_active_perception.io_utils import load_yaml
+
+from . import sim_scans, training
+from .data import training_bags
+from .detector import DEFAULT_CONFIG_PATH, load_checkpoint, save_checkpoint
+
+
+def _preset(name: str) -> Dict[str, Any]:
+    cfg = load_yaml(DEFAULT_CONFIG_PATH)
+    presets = cfg.get("presets") or {}
+    if name not in presets:
+        raise SystemExit("unknown preset %r (have %s)" % (name, sorted(presets)))
+    p = presets[name]
+    return {"model": p.get("model", cfg.get("model", "dr_spaam")),
+            "width": float((p.get("network") or {}).get("width", 1.0)),
+            "stride": int(p.get("stride", 1) or 1)}
+
+
+def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="train_detector", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--preset", default="fast", help="config/detector.yaml preset giving model/width/stride")
+    ap.add_argument("--model", choices=("drow3", "dr_spaam"), help="override the preset's model")
+    ap.add_argument("--width", type=float, help="override the preset's width multiplier")
+    ap.add_argument("--stride", type=int, help="override the preset's stride")
+    ap.add_argument("--out", required=True, help="checkpoint path (.pt), written atomically")
+    ap.add_argument("--init", default=None, help="initialise matching tensors from this checkpoint")
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--seq-len", type=int, default=1, help="scans per sample (DR-SPAAM memory)")
+    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--chunk", type=int, default=32, help="cutouts per example")
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--lr-end", type=float, default=1e-5)
+    ap.add_argument("--dropout", type=float, default=0.1)
+    ap.add_argument("--focus-prob", type=float, default=0.8)
+    ap.add_argument("--likely-prob", type=float, default=0.3, help="share of samples seen as scan_likely")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--random-worlds", type=int, default=40, help="procedural rooms in the sim data")
+    ap.add_argument("--samples-per-world", type=int, default=60)
+    ap.add_argument("--weights", default="sim=0.6,positive=0.25,negative=0.15",
+                    help="sampling weights of the pools sim / positive / negative")
+    ap.add_argument("--no-real", action="store_true", help="simulated data only")
+    ap.add_argument("--data-root", default=None, help="shared data root (default ../shared/data)")
+    ap.add_argument("--max-minutes", type=float, default=None, help="stop early after this wall time")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (1: shared machine)")
+    ap.add_argument("--no-progress", action="store_true")
+    return ap.parse_args(argv)
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    args = parse_args(argv)
+    torch.set_num_threads(int(args.threads))
+    arch = _preset(args.preset)
+    for k in ("model", "width", "stride"):
+        if getattr(args, k) is not None:
+            arch[k] = getattr(args, k)
+    cfg = training.TrainConfig(model=arch["model"], width=arch["width"], stride=arch["stride"],
+                               dropout=args.dropout, seq_len=args.seq_len, steps=args.steps, batch=args.batch,
+                               chunk=args.chunk, lr=args.lr, lr_end=args.lr_end, focus_prob=args.focus_prob,
+                               likely_prob=args.likely_prob, seed=args.seed)
+    t0 = time.monotonic()
+    rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
+    sim = sim_scans.generate_training_sim(rng, n_random_worlds=args.random_worlds,
+                                          samples_per_world=args.samples_per_world, seq_len=args.seq_len,
+                                          progress=not args.no_progress)
+    pools: Dict[str, List[training.Sample]] = {"sim": training.samples_from_sim(sim)}
+    real_info: Dict[str, Any] = {}
+    if not args.no_real:
+        bags = training_bags(args.data_root)
+        if not bags["positive"] and not bags["negative"]:
+            print("warning: no real training bags found; training on simulated data only", file=sys.stderr)
+        real = training.samples_from_real({"positive": bags["positive"], "negative": bags["negative"]},
+                                          seq_len=args.seq_len)
+        pools["positive"] = [s for s in real if "negative" not in s.source]
+        pools["negative"] = [s for s in real if "negative" in s.source]
+        real_info = {"positive_bags": [os.path.basename(p) for p in bags["positive"]],
+                     "negative_bags": [os.path.basename(p) for p in bags["negative"]]}
+    weights = {k: float(v) for k, v in (kv.split("=") for kv in args.weights.split(","))}
+    sampler = training.MixedSampler(pools, weights)
+    t_data = time.monotonic() - t0
+    print("data: %s (%.1f s)" % (", ".join("%s %d" % (k, len(v)) for k, v in sorted(pools.items())), t_data))
+    init_state = None
+    if args.init:
+        init_net, _ = load_checkpoint(args.init)
+        init_state = init_net.state_dict()
+    net, hist = training.train(cfg, sampler, init_state=init_state, progress=not args.no_progress,
+                               max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes,
+                               log=print if args.no_progress else None)
+    command = "scripts/train_detector " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    meta = {
+        "command": command,
+        "train": training.config_dict(cfg),
+        "data": {
+            "sim_samples": len(pools["sim"]),
+            "sim_worlds": list(sim_scans.TRAIN_WORLDS) + ["%d random rooms" % args.random_worlds],
+            "sim_held_out_worlds": list(sim_scans.HELD_OUT_WORLDS),
+            "sim_laser_layouts": sorted(sim_scans.LASER_LAYOUTS),
+            "real_positive_samples": len(pools.get("positive", [])),
+            "real_negative_samples": len(pools.get("negative", [])),
+            "weights": weights,
+            **real_info,
+            "never_trained_on": "general_tracking_moving_1 (evaluation bag)",
+        },
+        "init": os.path.basename(args.init) if args.init else None,
+        "history": {"loss": hist["loss"], "cls": hist["cls"], "reg": hist["reg"]},
+        "steps_done": int(hist["steps"]),
+        "stopped_early": bool(hist["stopped_early"]),
+        "train_seconds": round(float(hist["seconds"]), 1),
+        "data_seconds": round(t_data, 1),
+        "torch": str(torch.__version__),
+    }
+    out = args.out if os.path.isabs(args.out) else os.path.abspath(args.out)
+    save_checkpoint(out, net, cutout=None, stride=cfg.stride, meta=meta)
+    print("wrote %s (%.0f kB): %d steps in %.0f s, loss %.4f -> %.4f"
+          % (out, os.path.getsize(out) / 1024.0, hist["steps"], hist["seconds"], hist["loss"][0], hist["loss"][-1]))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,163 @@
+"""ROS node around the DR-SPAAM / DROW3 person detector (thesis 3.1.3, 4.3).
+
+Subscribes ``scan`` (sensor_msgs/LaserScan). Remap it to the raw scan (``scan_raw``: "DR-SPAAM
+only") or to the leg classifier's ``scan_likely`` (the thesis' hybrid "pre-processing +
+DR-SPAAM"). Publishes, for every scan while anybody listens:
+
+- ``detections`` (social_active_perception/DetectedPeople): header = the scan's header, one pose per
+  person in the scan frame (identity orientation), confidences;
+- ``dr_spaam_detections`` (geometry_msgs/PoseArray), same poses;
+- ``dr_spaam_rviz`` (visualization_msgs/Marker LINE_LIST): a circle of 0.2 m per detection, as the
+  original DR-SPAAM ROS node.
+
+Only detections with confidence >= ``~conf_thresh`` are published. A scan the detector cannot use
+(bad geometry, empty, every range inf/NaN/0, ranges of the wrong length) gives *empty* outputs
+with the scan's header and a throttled warning; the node never dies on one.
+
+Private parameters (defaults: ``config/detector.yaml``):
+  ~conf_thresh (float, 0.35 thesis), ~checkpoint (str, default the shipped
+  ``models/dr_spaam_w0125_s4.pt``; relative paths are resolved against the package), ~preset
+  (str, a config/detector.yaml preset, "" none), ~device (str, "cpu"), ~stride (int, 0 = the
+  checkpoint's), ~nms_radius (float, 0.5), ~config (str, the detector YAML).
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Optional, Tuple
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Point, Pose, PoseArray
+from sensor_msgs.msg import LaserScan
+from visualization_msgs.msg import Marker
+
+from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.msg import DetectedPeople
+from social_active_perception.perception.dr_spaam.detector import DEFAULT_CONFIG_PATH, Detector
+from social_active_perception.ros.laser import ScanError, scan_to_arrays
+from social_active_perception.ros.params import ParamReader
+
+DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
+MARKER_RADIUS = 0.2
+MARKER_SEGMENTS = 12
+
+
+def resolve_checkpoint(path: str) -> str:
+    """Absolute checkpoint path: absolute stays, relative is taken against the package root."""
+    return path if os.path.isabs(path) else package_path(path)
+
+
+def detections_to_msgs(header: Any, xy: np.ndarray, conf: np.ndarray) -> Tuple[DetectedPeople, PoseArray, Marker]:
+    """The three output messages of one scan (pure conversion; ``xy`` (K, 2) in the scan frame)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    conf = np.asarray(conf, dtype=np.float64).reshape(-1)
+    poses = []
+    for x, y in xy:  # loop over detections (a handful)
+        p = Pose()
+        p.position.x, p.position.y, p.position.z = float(x), float(y), 0.0
+        p.orientation.w = 1.0
+        poses.append(p)
+    det = DetectedPeople(header=header, poses=poses, confidences=[float(c) for c in conf])
+    arr = PoseArray(header=header, poses=list(poses))
+    mk = Marker()
+    mk.header = header
+    mk.ns = "dr_spaam"
+    mk.id = 0
+    mk.type = Marker.LINE_LIST
+    mk.action = Marker.ADD
+    mk.pose.orientation.w = 1.0
+    mk.scale.x = 0.03
+    mk.color.r, mk.color.g, mk.color.b, mk.color.a = 1.0, 0.0, 0.0, 1.0
+    if len(xy):
+        ang = np.linspace(0.0, 2.0 * math.pi, MARKER_SEGMENTS + 1)
+        cx, cy = MARKER_RADIUS * np.cos(ang), MARKER_RADIUS * np.sin(ang)
+        seg = np.stack([np.stack([cx[:-1], cy[:-1]], 1), np.stack([cx[1:], cy[1:]], 1)], 1).reshape(-1, 2)
+        pts = (xy[:, None, :] + seg[None, :, :]).reshape(-1, 2)
+        mk.points = [Point(x=float(a), y=float(b), z=0.0) for a, b in pts]
+    return det, arr, mk
+
+
+class DrSpaamNode:
+    def __init__(self) -> None:
+        params = ParamReader()
+        self.conf_thresh = float(params.get("conf_thresh", 0.35))
+        config_path = params.get("config", DEFAULT_CONFIG_PATH)
+        cfg = load_yaml(config_path)
+        ckpt = params.get("checkpoint", DEFAULT_CHECKPOINT) or DEFAULT_CHECKPOINT
+        preset = params.get("preset", "") or None
+        device = params.get("device", "cpu")
+        stride = int(params.get("stride", 0)) or None
+        nms_radius = float(params.get("nms_radius", cfg.get("nms_radius", 0.5)))
+        path = resolve_checkpoint(str(ckpt))
+        if not os.path.isfile(path):
+            raise ValueError("checkpoint %s does not exist" % path)
+        overrides = {"checkpoint": path, "device": device, "nms_radius": nms_radius, "preset": preset}
+        if stride:
+            overrides["stride"] = stride
+        if preset:
+            # a preset only chooses model/width/stride of an untrained net; the checkpoint wins for
+            # the architecture, the preset's stride applies unless ~stride is set
+            pr = (cfg.get("presets") or {}).get(preset)
+            if pr is None:
+                raise ValueError("unknown preset %r (have %s)" % (preset, sorted(cfg.get("presets") or {})))
+            if not stride and pr.get("stride"):
+                overrides["stride"] = int(pr["stride"])
+        self.detector = Detector.from_config(cfg, **overrides)
+        params.used["effective"] = {
+            "model": self.detector.model_name, "width": self.detector.network_config.width,
+            "stride": self.detector.stride, "checkpoint": path,
+        }
+        params.log(rospy.get_name())
+        self.pub_det = rospy.Publisher("detections", DetectedPeople, queue_size=1)
+        self.pub_arr = rospy.Publisher("dr_spaam_detections", PoseArray, queue_size=1)
+        self.pub_rviz = rospy.Publisher("dr_spaam_rviz", Marker, queue_size=1)
+        self.sub = rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=2**22)
+
+    def _warn(self, reason: str) -> None:
+        rospy.logwarn_throttle(10.0, "%s: unusable scan (%s): publishing no detections" % (rospy.get_name(), reason))
+
+    def detect(self, msg: LaserScan) -> Tuple[np.ndarray, np.ndarray, Optional[str]]:
+        """Detections of one scan (never raises): (xy, conf, reason or None)."""
+        empty = (np.zeros((0, 2)), np.zeros(0))
+        try:
+            scan = scan_to_arrays(msg)
+        except ScanError as e:
+            return empty[0], empty[1], str(e)
+        if scan.length_mismatch:
+            return empty[0], empty[1], "%d ranges disagree with the scan's angles" % len(scan.ranges)
+        try:
+            xy, conf = self.detector.detect(scan.ranges, scan.angles, scan.range_min, scan.range_max)
+        except Exception as e:  # a bad scan must never kill the node
+            return empty[0], empty[1], "detector error: %s" % e
+        if self.detector.last_error:
+            # an all-inf scan_likely (nobody there) is normal for the hybrid pipeline: no warning
+            quiet = self.detector.last_error.startswith("no physical range")
+            return xy, conf, None if quiet else self.detector.last_error
+        keep = conf >= self.conf_thresh
+        return xy[keep], conf[keep], None
+
+    def on_scan(self, msg: LaserScan) -> None:
+        pubs = (self.pub_det, self.pub_arr, self.pub_rviz)
+        if not any(p.get_num_connections() for p in pubs):
+            return  # nobody listens
+        xy, conf, reason = self.detect(msg)
+        if reason:
+            self._warn(reason)
+        det, arr, mk = detections_to_msgs(msg.header, xy, conf)
+        self.pub_det.publish(det)
+        self.pub_arr.publish(arr)
+        if self.pub_rviz.get_num_connections():
+            if not len(xy):
+                mk.action = Marker.DELETE
+            self.pub_rviz.publish(mk)
+
+
+def main() -> None:
+    rospy.init_node("dr_spaam")
+    try:
+        DrSpaamNode()
+    except (KeyError, ValueError) as e:
+        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
+        raise SystemExit(2) from None
+    rospy.spin()
