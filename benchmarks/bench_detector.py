@@ -28,7 +28,7 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "src"))
 
-from social_active_perception.io_utils import atomic_write_text, package_path  # noqa: E402
+from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section  # noqa: E402
 from social_active_perception.perception.dr_spaam import data  # noqa: E402
 from social_active_perception.perception.dr_spaam.cutouts import (  # noqa: E402
     sanitize_ranges,
@@ -187,23 +187,10 @@ def section(rows: List[Dict[str, Any]], src768: str, repeats: int) -> str:
     ])
 
 
+
 def write_section(path: str, body: str, title: str = SECTION) -> None:
-    """Replace (or append) the ``title`` section of ``path``; other sections are kept verbatim."""
-    text = ""
-    if os.path.exists(path):
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    if not text.strip():
-        text = "# Benchmarks\n\nEach section is written by its benchmark script; numbers are measured, never typed.\n\n"
-    lines = text.splitlines(keepends=True)
-    start = next((i for i, ln in enumerate(lines) if ln.rstrip() == title), None)
-    if start is None:
-        new = text.rstrip("\n") + "\n\n" + body.rstrip("\n") + "\n"
-    else:
-        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-        tail = "".join(lines[end:])
-        new = "".join(lines[:start]) + body.rstrip("\n") + "\n" + ("\n" + tail if tail else "")
-    atomic_write_text(path, new)
+    """Replace (or append) the ``title`` section of ``path`` atomically; other sections are kept."""
+    write_markdown_section(path, title, body, BENCHMARKS_HEADER)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import sys
 import time
 from typing import Dict, List, Tuple
@@ -24,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
-from social_active_perception.io_utils import atomic_write_text, package_path
+from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section
 from social_active_perception.navigation.grid import OccupancyGrid
 from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
 
@@ -111,20 +110,10 @@ def render(rows: List[Dict[str, object]], repeats: int) -> str:
     return "\n".join(lines)
 
 
+
 def write_section(path: str, section: str) -> None:
     """Replace (or append) only the ``## Navigation`` section; other sections are kept verbatim."""
-    text = ""
-    if os.path.exists(path):
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    if not text.strip():
-        text = "# Benchmarks\n\n"
-    pattern = re.compile(r"^## Navigation[ \t]*\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(lambda _m: section.rstrip("\n") + "\n\n", text, count=1)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section.rstrip("\n") + "\n"
-    atomic_write_text(path, text.rstrip("\n") + "\n")
+    write_markdown_section(path, "## Navigation", section, BENCHMARKS_HEADER)
 
 
 def main(argv=None) -> int:

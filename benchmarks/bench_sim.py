@@ -26,7 +26,7 @@ from typing import Callable, List, Optional, Sequence, Tuple  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from social_active_perception.io_utils import atomic_write_text, package_path  # noqa: E402
+from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section  # noqa: E402
 from social_active_perception.sim.geometry.raycast import raycast, raycast_dense  # noqa: E402
 from social_active_perception.sim.pedestrians import Pedestrians  # noqa: E402
 from social_active_perception.sim.simulator import SimConfig, Simulator  # noqa: E402
@@ -241,23 +241,10 @@ def section(rc, steps, sfm, psf_info, min_time) -> str:
     return "\n".join(lines)
 
 
+
 def write_section(path: str, body: str, title: str = SECTION) -> None:
     """Replace (or append) the ``title`` section of ``path`` atomically; other sections are kept."""
-    text = ""
-    if os.path.exists(path):
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    if not text.strip():
-        text = "# Benchmarks\n\nEach section is written by its benchmark script; numbers are measured, never typed.\n"
-    lines = text.splitlines(keepends=True)
-    start = next((i for i, ln in enumerate(lines) if ln.rstrip() == title), None)
-    if start is None:
-        new = text.rstrip("\n") + "\n\n" + body.rstrip("\n") + "\n"
-    else:
-        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-        tail = "".join(lines[end:])
-        new = "".join(lines[:start]) + body.rstrip("\n") + "\n" + ("\n" + tail if tail else "")
-    atomic_write_text(path, new)
+    write_markdown_section(path, title, body, BENCHMARKS_HEADER)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

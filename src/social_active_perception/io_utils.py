@@ -67,3 +67,34 @@ def load_yaml(path: str) -> Dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError("%s: expected a mapping at top level, got %s" % (path, type(data).__name__))
     return data
+
+
+def replace_markdown_section(text: str, title: str, body: str, header: str = "") -> str:
+    """Replace the ``title`` section (a ``## `` line up to the next ``## ``) of Markdown ``text`` with
+    ``body`` (which starts with that title line), or append it; ``header`` starts an empty document."""
+    if not text.strip():
+        text = header
+    lines = text.splitlines(keepends=True)
+    start = next((i for i, line in enumerate(lines) if line.rstrip() == title.rstrip()), None)
+    body = body.rstrip("\n") + "\n"
+    if start is None:
+        head = text.rstrip("\n")
+        return (head + "\n\n" if head else "") + body
+    end = next((j for j in range(start + 1, len(lines)) if lines[j].startswith("## ")), len(lines))
+    tail = "".join(lines[end:])
+    return "".join(lines[:start]) + body + ("\n" + tail if tail else "")
+
+
+def write_markdown_section(path: str, title: str, body: str, header: str = "") -> str:
+    """:func:`replace_markdown_section` on the file at ``path``, written atomically; returns the new text."""
+    text = ""
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    new = replace_markdown_section(text, title, body, header)
+    atomic_write_text(path, new)
+    return new
+
+
+BENCHMARKS_HEADER = "# Benchmarks\n\nEach section is written by its benchmark script; numbers are measured, never typed.\n"
+"""First lines of docs/BENCHMARKS.md when a benchmark creates it."""

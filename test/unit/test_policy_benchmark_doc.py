@@ -21,13 +21,15 @@ def test_write_section_keeps_the_other_sections(tmp_path):
     path = os.path.join(str(tmp_path), "BENCHMARKS.md")
     bench.write_section(path, "## Policy\n\nfirst\n")
     with open(path, encoding="utf-8") as f:
-        assert f.read() == "# Benchmarks\n\n## Policy\n\nfirst\n"
+        first = f.read()
+    assert first.startswith("# Benchmarks\n") and first.endswith("\n\n## Policy\n\nfirst\n")
+    header = first[: -len("## Policy\n\nfirst\n")]
     with open(path, "a", encoding="utf-8") as f:
         f.write("\n## Simulator\n\nsim table\n")
     bench.write_section(path, "## Policy\n\nsecond\n")
     with open(path, encoding="utf-8") as f:
         text = f.read()
-    assert text == "# Benchmarks\n\n## Policy\n\nsecond\n\n## Simulator\n\nsim table\n"
+    assert text == header + "## Policy\n\nsecond\n\n## Simulator\n\nsim table\n"
     # Policy last in the file is replaced too, the Simulator section above it untouched.
     with open(path, "w", encoding="utf-8") as f:
         f.write("# Benchmarks\n\n## Simulator\n\nsim\n\n## Policy\n\nold\n")

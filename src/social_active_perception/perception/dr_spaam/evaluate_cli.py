@@ -23,7 +23,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from social_active_perception.io_utils import atomic_write_text, package_path
+from social_active_perception.io_utils import atomic_write_text, package_path, replace_markdown_section
 
 from . import data, evaluation, metrics, sim_scans
 from .detector import Detector
@@ -62,20 +62,9 @@ def _fmt(v: Any, nd: int = 3) -> str:
 
 def replace_section(text: str, section: str, body: str) -> str:
     """Replace (or append) the markdown section starting with ``section`` up to the next ``## ``."""
-    lines = text.splitlines(keepends=True)
-    start = next((i for i, ln in enumerate(lines) if ln.rstrip() == section), None)
-    new = body if body.endswith("\n") else body + "\n"
-    if start is None:
-        head = text if not text or text.endswith("\n") else text + "\n"
-        if not head:
-            head = "# Results\n\n"
-        return head + ("\n" if not head.endswith("\n\n") else "") + new
-    end = next((j for j in range(start + 1, len(lines)) if lines[j].startswith("## ")), len(lines))
-    tail = "".join(lines[end:])
-    return "".join(lines[:start]) + new + ("\n" + tail if tail else "")
+    return replace_markdown_section(text, section, body, "# Results\n")
 
 
-# --------------------------------------------------------------------------- single bag
 def _gt_reader(bag: str, scan_topic: str, gt_topic: str, assign: str) -> List[data.LabelledScan]:
     return data.read_labelled(bag, scan_topic, gt_topic, assign=assign)
 
