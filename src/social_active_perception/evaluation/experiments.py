@@ -32,13 +32,14 @@ from social_active_perception.evaluation.episode import (
     StaticAdapter,
     run_episode,
 )
-from social_active_perception.io_utils import PACKAGE_ROOT, atomic_write_json, atomic_write_text
+from social_active_perception.io_utils import PACKAGE_ROOT, atomic_write_json, write_markdown_section
 from social_active_perception.perception import leg_classifier as lc
 
 LAB_WORLDS = ("lab_only_obstacles", "lab_group_vs_single", "lab_queue", "lab_occlusion_target",
               "lab_occlusion_object", "lab_double_occlusion")
 SCENARIOS = ("DANGER", "DISCOVER")
 AIRPORT_POLICIES = ("deterministic", "static", "random", "nearest")
+LEARNED_POLICIES = ("learned", "dqn")  # learning/adapters.py; in the airport suite when --learned-model / --dqn-model
 
 
 def run_key(suite: str, world: str, scenario: str, policy: str, seed: int) -> str:
@@ -70,6 +71,10 @@ def make_policy(name: str, scenario: str, seed: int, opts: Dict[str, Any]):
         return RandomGoalAdapter(seed=seed)
     if name == "nearest":
         return NearestPointAdapter()
+    if name in LEARNED_POLICIES:
+        from social_active_perception.learning.adapters import make_learned_adapter
+
+        return make_learned_adapter(name, (opts.get("models") or {}).get(name))
     raise ValueError("unknown policy %r" % name)
 
 
@@ -96,8 +101,9 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
                     jobs.append(("lab", world, scenario, "deterministic", seed))
     if args.suite in ("airport", "all"):
         for seed in range(args.airport_seeds):
-            for policy in AIRPORT_POLICIES:
-                for scenario in (args.scenarios if policy == "deterministic" else ("-",)):
+            learned = [p for p in LEARNED_POLICIES if getattr(args, p + "_model", None)]
+            for policy in AIRPORT_POLICIES + tuple(learned):
+                for scenario in (args.scenarios if policy in ("deterministic",) + LEARNED_POLICIES else ("-",)):
                     jobs.append(("airport", "airport_terminal", scenario, policy, seed))
     return jobs
 
@@ -245,15 +251,7 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
 
 def replace_section(path: str, title: str, body: str) -> None:
     """Replace (or append) the ``## title`` section of a Markdown file, atomically."""
-    text = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Results\n\n"
-    lines = text.splitlines(keepends=True)
-    start = next((i for i, line in enumerate(lines) if line.strip() == title), None)
-    if start is None:
-        new = text.rstrip("\n") + "\n\n" + body.rstrip("\n") + "\n"
-    else:
-        end = next((j for j in range(start + 1, len(lines)) if lines[j].startswith("## ")), len(lines))
-        new = "".join(lines[:start]) + body.rstrip("\n") + "\n\n" + "".join(lines[end:])
-    atomic_write_text(path, new.rstrip("\n") + "\n")
+    write_markdown_section(path, title, body, "# Results\n")
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -271,6 +269,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--raw", action="store_true", help="DR-SPAAM on the raw scan instead of scan_likely (hybrid)")
     ap.add_argument("--classifier", choices=sorted(lc.PRESETS), default="adaptive")
     ap.add_argument("--policy-preset", default="social")
+    ap.add_argument("--learned-model", default=None, help="learn_policy checkpoint: adds policy 'learned' to the airport suite")
+    ap.add_argument("--dqn-model", default=None, help="train_dqn checkpoint: adds policy 'dqn' to the airport suite")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments/<timestamp>)")
     ap.add_argument("--results-md", default=os.path.join(PACKAGE_ROOT, "docs", "RESULTS.md"),
@@ -280,7 +280,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         ap.error("--detection drspaam needs --checkpoint")
     opts = {"detection": args.detection, "checkpoint": args.checkpoint, "hybrid": not args.raw,
             "classifier": args.classifier, "policy_preset": args.policy_preset, "max_actions": args.max_actions,
-            "max_time": args.max_time, "airport_budget": args.airport_budget}
+            "max_time": args.max_time, "airport_budget": args.airport_budget,
+            "models": {"learned": args.learned_model, "dqn": args.dqn_model}}
     out = os.path.abspath(args.out or os.path.join(PACKAGE_ROOT, "runs", "experiments", time.strftime("%Y%m%d-%H%M%S")))
     os.makedirs(out, exist_ok=True)
     results_path = os.path.join(out, "results.jsonl")
