@@ -86,10 +86,13 @@ def test_ids_are_monotonic_and_unique_per_frame(frames):
         assert (ids <= m.next_id - 1).all() if len(ids) else True
         seen_max = max(seen_max, int(ids.max()) if len(ids) else -1)
         assert seen_max == m.next_id - 1
-        # The same frame again keeps every ID (each point is at distance 0 from its own ID;
-        # identical points may swap their IDs, they are indistinguishable).
+        # The same frame again creates no new ID: every point is at distance 0 from a stored ID.
+        # Which of several IDs stored at one position a point gets is a tie (hypothesis found
+        # [(0,1),(1,1),(1,1)] then [(0,1),(0,1),(1,1)]): only the positions must agree.
+        next_before = m.next_id
         again = m.assign_ids(pts)
-        assert sorted(again.tolist()) == sorted(ids.tolist())
+        assert m.next_id == next_before
+        assert len(set(again.tolist())) == len(again)
         np.testing.assert_array_equal(m.positions[np.searchsorted(m.ids, again)], pts.reshape(-1, 2))
 
 
