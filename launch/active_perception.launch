@@ -18,6 +18,7 @@
   <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="detection confidence threshold (thesis 0.35)"/>
+  <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
 
   <include file="$(find social_active_perception)/launch/perception.launch">
     <arg name="scan" value="$(arg scan)"/>
@@ -26,6 +27,7 @@
     <arg name="hybrid" value="$(arg hybrid)"/>
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="conf_thresh" value="$(arg conf_thresh)"/>
+    <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
   <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen"

@@ -15,14 +15,17 @@
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt"
        doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="minimum confidence of a published detection (thesis 0.35)"/>
+  <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
 
-  <node pkg="social_active_perception" type="leg_classifier_node" name="leg_classifier" output="screen">
+  <node pkg="social_active_perception" type="leg_classifier_node" name="leg_classifier" output="screen"
+        respawn="$(arg respawn)">
     <rosparam command="load" file="$(arg classifier_config)"/>
     <param name="classifier/preset" value="$(arg preset)"/>
     <remap from="scan" to="$(arg scan)"/>
   </node>
 
-  <node if="$(arg detector)" pkg="social_active_perception" type="dr_spaam_node" name="dr_spaam" output="screen">
+  <node if="$(arg detector)" pkg="social_active_perception" type="dr_spaam_node" name="dr_spaam" output="screen"
+        respawn="$(arg respawn)" respawn_delay="1">
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="conf_thresh" value="$(arg conf_thresh)"/>
     <remap if="$(arg hybrid)" from="scan" to="scan_likely"/>

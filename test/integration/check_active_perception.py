@@ -1,19 +1,26 @@
 #!/usr/bin/env python3
 """rostest end to end: in a lab world the policy decides, sends move_base goals, the robot moves,
-and every decision carries the thesis' priorities and a navigation outcome."""
+the hidden person is confirmed (a detection within 0.5 m of the ground truth, in map) within a
+bounded time, and the loop survives a detector restart."""
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
+import threading
 import time
 import unittest
 
+import numpy as np
 import rospy
 import rostest
+import tf2_ros
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 
-from social_active_perception.msg import PolicyDecision
+from social_active_perception.msg import DetectedPeople, PolicyDecision, SimPeople
+from social_active_perception.perception.window import laser_to_map
+from social_active_perception.ros.grid_msgs import pose2d_from_transform
 
 PKG = "social_active_perception"
 OUTCOMES = {"SUCCEEDED", "ABORTED", "PREEMPTED", "REJECTED", "TIMEOUT", "NO_SERVER", "NO_GOAL"}
@@ -23,19 +30,51 @@ class TestActivePerception(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("check_active_perception")
-        cls.decisions = []
-        cls.goals = []
-        cls.odom = []
+        cls.lock = threading.Lock()
+        cls.decisions, cls.goals, cls.odom = [], [], []
+        cls.truth = None
+        cls.confirmed_at = None
+        cls.n_detection_msgs = 0
+        cls.tf = tf2_ros.Buffer(rospy.Duration(30.0))
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf)
         rospy.Subscriber("policy/decision", PolicyDecision, cls.decisions.append, queue_size=50)
         rospy.Subscriber("policy/goal", PoseStamped, cls.goals.append, queue_size=50)
         rospy.Subscriber("mobile_base_controller/odom", Odometry,
                          lambda m: cls.odom.append((m.pose.pose.position.x, m.pose.pose.position.y)), queue_size=50)
+        rospy.Subscriber("sim/people", SimPeople, cls.on_people, queue_size=1)
+        rospy.Subscriber("detections", DetectedPeople, cls.on_detections, queue_size=5)
 
-    def test_policy_loop_drives_the_robot(self):
-        deadline = time.time() + float(rospy.get_param("~wall_timeout", 150.0))
-        while len(self.decisions) < 2 and time.time() < deadline and not rospy.is_shutdown():
+    @classmethod
+    def on_people(cls, msg):
+        with cls.lock:
+            cls.truth = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.people]).reshape(-1, 2)
+
+    @classmethod
+    def on_detections(cls, msg):
+        cls.n_detection_msgs += 1
+        if not msg.poses or cls.truth is None:
+            return
+        try:
+            t = cls.tf.lookup_transform("map", msg.header.frame_id, msg.header.stamp, rospy.Duration(0.5))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+            return
+        xy = laser_to_map(np.array([[p.position.x, p.position.y] for p in msg.poses]),
+                          pose2d_from_transform(t.transform))
+        conf = np.asarray(msg.confidences)
+        with cls.lock:
+            d = np.hypot(xy[:, None, 0] - cls.truth[None, :, 0], xy[:, None, 1] - cls.truth[None, :, 1])
+            if cls.confirmed_at is None and np.any((d.min(axis=1) <= 0.5) & (conf >= 0.35)):
+                cls.confirmed_at = rospy.get_time()
+
+    def wait(self, cond, timeout):
+        deadline = time.time() + timeout
+        while not cond() and time.time() < deadline and not rospy.is_shutdown():
             time.sleep(0.2)
-        self.assertGreaterEqual(len(self.decisions), 2, "fewer than 2 policy decisions")
+        return cond()
+
+    def test_1_policy_loop_drives_the_robot_and_confirms_the_person(self):
+        wall = float(rospy.get_param("~wall_timeout", 150.0))
+        self.assertTrue(self.wait(lambda: len(self.decisions) >= 2, wall), "fewer than 2 policy decisions")
         self.assertGreaterEqual(len(self.goals), 2)
         for i, d in enumerate(self.decisions):
             self.assertEqual(d.step, i)
@@ -52,6 +91,19 @@ class TestActivePerception(unittest.TestCase):
         ys = [p[1] for p in self.odom]
         travelled = max(math.hypot(x - xs[0], y - ys[0]) for x, y in zip(xs, ys))
         self.assertGreater(travelled, 0.3, "the robot did not move")
+        # The person (behind the desk) is confirmed within a bounded sim time.
+        self.assertTrue(self.wait(lambda: self.confirmed_at is not None, wall),
+                        "no detection within 0.5 m of the ground-truth person")
+        self.assertLess(self.confirmed_at, float(rospy.get_param("~confirm_within", 60.0)))
+        self.assertTrue(self.wait(lambda: any(d.people_detected >= 1 for d in self.decisions), wall),
+                        "no policy step counted a detected person")
+
+    def test_2_loop_survives_a_detector_restart(self):
+        n_dec = len(self.decisions)
+        subprocess.run(["rosnode", "kill", "/dr_spaam"], check=False, capture_output=True, timeout=30)
+        n_det = self.n_detection_msgs
+        self.assertTrue(self.wait(lambda: self.n_detection_msgs > n_det + 5, 60.0), "detector did not come back")
+        self.assertTrue(self.wait(lambda: len(self.decisions) > n_dec, 90.0), "policy stopped deciding")
 
 
 if __name__ == "__main__":
