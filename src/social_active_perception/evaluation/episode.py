@@ -221,6 +221,7 @@ class EpisodeConfig:
     conf_thresh: float = 0.35
     match_radius: float = 0.5
     point_resolution: float = 0.15
+    min_support: int = 1  # scans of the window a person must be detected in (1 = thesis: any detection)
     stop_when_all_found: bool = True  # end the run like the thesis: all people detected (a test-bench shortcut)
 
 
@@ -323,7 +324,7 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
     policy.reset()
     policy.set_map(grid)
     pipeline.reset()
-    window = PerceptionWindow(cfg.point_resolution, 0.5, cfg.conf_thresh)
+    window = PerceptionWindow(cfg.point_resolution, 0.5, cfg.conf_thresh, cfg.min_support)
     n_true = len(sim.people())
     found: Dict[int, int] = {}
     fp_places: List[np.ndarray] = []

@@ -86,6 +86,8 @@ def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, A
     else:
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=10_000,
                             max_time=opts["airport_budget"], stop_when_all_found=False)
+    cfg.min_support = int(opts.get("min_support", 1))
+    cfg.conf_thresh = float(opts.get("conf_thresh", 0.35))
     result = run_episode(cfg, make_pipeline(opts), make_policy(policy, scenario, seed, opts), record_steps=False)
     d = result.to_dict()
     d.update(suite=suite, key=run_key(suite, world, scenario, policy, seed))
@@ -242,6 +244,14 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
                 policy, scenario, s["runs"], s["n_true_people"], _fmt(s["fraction_found"], 3),
                 _fmt(s["false_people"]), _fmt(s["actions_total"], 1), _fmt(s["distance_m"], 1)))
         lines.append("")
+    lines += ["How to read these numbers:",
+              "- *found* counts a ground-truth person once any policy snapshot had a detection within 0.5 m; "
+              "*false people* are distinct places (0.5 m) of unmatched detections. In the airport, with many "
+              "false detections among 95 moving people, chance matches inflate *fraction confirmed* for every "
+              "policy alike, so compare policies, not the absolute value.",
+              "- False people in the people-free lab worlds (cones, poles, bin, desk) are the detector's; see "
+              "the Detection section for its precision on obstacles.",
+              "- *actions to 1st* = 0 means the person was already detected from the start pose.", ""]
     for p in images:
         rel = os.path.relpath(p, os.path.join(PACKAGE_ROOT, "docs"))
         lines.append("![%s](%s)" % (os.path.basename(p), rel))
@@ -271,6 +281,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--policy-preset", default="social")
     ap.add_argument("--learned-model", default=None, help="learn_policy checkpoint: adds policy 'learned' to the airport suite")
     ap.add_argument("--dqn-model", default=None, help="train_dqn checkpoint: adds policy 'dqn' to the airport suite")
+    ap.add_argument("--min-support", type=int, default=1,
+                    help="scans of a window a person must be detected in (1 = any detection, as the thesis)")
+    ap.add_argument("--conf-thresh", type=float, default=0.35, help="detection confidence threshold (thesis 0.35)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments/<timestamp>)")
     ap.add_argument("--results-md", default=os.path.join(PACKAGE_ROOT, "docs", "RESULTS.md"),
@@ -281,6 +294,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     opts = {"detection": args.detection, "checkpoint": args.checkpoint, "hybrid": not args.raw,
             "classifier": args.classifier, "policy_preset": args.policy_preset, "max_actions": args.max_actions,
             "max_time": args.max_time, "airport_budget": args.airport_budget,
+            "min_support": args.min_support, "conf_thresh": args.conf_thresh,
             "models": {"learned": args.learned_model, "dqn": args.dqn_model}}
     out = os.path.abspath(args.out or os.path.join(PACKAGE_ROOT, "runs", "experiments", time.strftime("%Y%m%d-%H%M%S")))
     os.makedirs(out, exist_ok=True)
