@@ -5,7 +5,7 @@
      (its /scan remapped to scan_raw) through the perception part only. -->
 <launch>
   <arg name="source" default="sim" doc="sim | bag"/>
-  <arg name="world" default="lab_occlusion_target" doc="simulator world"/>
+  <arg name="world" default="lab_double_occlusion" doc="simulator world"/>
   <arg name="seed" default="0"/>
   <arg name="speedup" default="1.0" doc="real-time factor (RViz is recorded in real time)"/>
   <arg name="scenario" default="DANGER" doc="DANGER | DISCOVER"/>
@@ -14,6 +14,8 @@
   <arg name="preset" default="adaptive" doc="leg classifier preset: thesis | adaptive"/>
   <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint"/>
+  <arg name="hybrid" default="false"
+       doc="detector on scan_likely (thesis hybrid); false = on the raw scan (the hybrid finds few people under the simulator's 0.06 m noise: docs/RESULTS.md)"/>
   <arg name="bag" default="" doc="bag file to play when source:=bag"/>
   <arg name="bag_scan_topic" default="/scan" doc="LaserScan topic inside the bag"/>
   <arg name="rate" default="4.0" doc="bag playback speed factor"/>
@@ -32,6 +34,7 @@
       <arg name="log_file" value="$(arg log_file)"/>
       <arg name="detector" value="$(arg detector)"/>
       <arg name="checkpoint" value="$(arg checkpoint)"/>
+      <arg name="hybrid" value="$(arg hybrid)"/>
     </include>
   </group>
 
@@ -41,6 +44,7 @@
       <arg name="preset" value="$(arg preset)"/>
       <arg name="detector" value="$(arg detector)"/>
       <arg name="checkpoint" value="$(arg checkpoint)"/>
+      <arg name="hybrid" value="$(arg hybrid)"/>
     </include>
     <node pkg="rosbag" type="play" name="scan_player" required="false"
           args="--quiet --rate=$(arg rate) --delay=2 $(arg bag) --topics $(arg bag_scan_topic)">

@@ -1,7 +1,7 @@
 """`make demo`: the simulated active-perception run, recorded headlessly.
 
 Starts a real roscore on a free port and ``launch/demo.launch`` (stage_sim_node in a lab world of
-thesis 6.2, nav_server_node, leg classifier + DR-SPAAM, the deterministic policy), records RViz
+thesis 6.2 (default: double occlusion), nav_server_node, leg classifier + DR-SPAAM, the deterministic policy), records RViz
 under Xvfb (MP4 + PNG snapshots), a ROS 1 bag of the run, and the policy's JSON-lines log; when the
 policy has taken its actions it scores the run against the simulator's ground truth (people found,
 accuracy Eq 6.1, false people, actions, time) and plots it. Outputs in ``runs/<timestamp>/``.
@@ -204,13 +204,15 @@ def plot_run(score: Dict[str, Any], path: str) -> Optional[str]:
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--source", choices=["sim", "bag"], default="sim", help="sim: the full run; bag: perception on a real bag")
-    ap.add_argument("--world", default="lab_occlusion_target", help="simulator world (default: thesis 6.2 (4))")
+    ap.add_argument("--world", default="lab_double_occlusion", help="simulator world (default: thesis 6.2 (6), double occlusion)")
     ap.add_argument("--scenario", default="DANGER", choices=["DANGER", "DISCOVER"])
     ap.add_argument("--actions", type=int, default=5, help="policy actions before the run ends (default 5)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--preset", default="adaptive", help="leg classifier preset: thesis | adaptive")
     ap.add_argument("--checkpoint", default="", help="detector checkpoint (default: perception.launch's)")
     ap.add_argument("--no-detector", action="store_true", help="leg classifier only")
+    ap.add_argument("--hybrid", action="store_true",
+                    help="detector on scan_likely (the thesis' hybrid) instead of the raw scan")
     ap.add_argument("--no-record", action="store_true", help="no RViz video")
     ap.add_argument("--rate", type=float, default=4.0, help="bag playback speed factor (--source bag)")
     ap.add_argument("--duration", type=float, default=None,
@@ -249,7 +251,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         launch = ["roslaunch", "social_active_perception", "demo.launch", "source:=" + args.source,
                   "bag:=" + bag, "rate:=%g" % args.rate, "preset:=" + args.preset, "world:=" + args.world,
                   "scenario:=" + args.scenario, "max_actions:=%d" % args.actions, "seed:=%d" % args.seed,
-                  "log_file:=" + log_path, "detector:=%s" % str(not args.no_detector).lower()]
+                  "log_file:=" + log_path, "detector:=%s" % str(not args.no_detector).lower(),
+                  "hybrid:=%s" % str(args.hybrid).lower()]
         if args.checkpoint:
             launch.append("checkpoint:=" + args.checkpoint)
         procs.append(Process("roslaunch", launch, os.path.join(out, "roslaunch.log"), env))
