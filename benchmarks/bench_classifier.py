@@ -1,0 +1,127 @@
+#!/usr/bin/env python3
+"""Speed of the template leg classifier per scan (goal: < 0.5 ms per 626-beam scan, one core).
+
+Compares the vectorised ``classify_scan`` with a literal per-point Python transcription of the
+thesis' Algorithms 7 and 12 (the loop the pseudo-code describes) on the same scans, as a ratio, and
+writes the ``## Leg classifier`` section of docs/BENCHMARKS.md.
+
+    python benchmarks/bench_classifier.py [--repeats 200] [--no-write]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+from typing import Dict, List
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
+
+from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section
+from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.sim.simulator import Simulator
+
+
+def literal_thesis(ranges, angle_min, inc, rmin, rmax, template: lc.TemplateParams) -> List[int]:
+    """Alg 9, 7, 12 as written: Python loops over points and groups (the reference for speed)."""
+    pts = []
+    for i, r in enumerate(ranges):
+        if math.isfinite(r) and r != 0 and rmin <= r <= rmax:
+            a = angle_min + i * inc
+            pts.append((r * math.cos(a), r * math.sin(a), i))
+    groups, cur = [], []
+    for k in range(len(pts)):
+        cur.append(pts[k])
+        if k + 1 < len(pts) and math.hypot(pts[k + 1][0] - pts[k][0], pts[k + 1][1] - pts[k][1]) > 0.01:
+            groups.append(cur)
+            cur = []
+    if cur:
+        groups.append(cur)
+    labels = []
+    for g in groups:
+        if len(g) < 2:
+            continue
+        if len(g) == 2:
+            r = 0.5 * math.hypot(g[1][0] - g[0][0], g[1][1] - g[0][1])
+        else:
+            (x1, y1, _), (xc, yc, _), (x2, y2, _) = g[0], g[len(g) // 2], g[-1]
+            try:
+                m = -(x2 - x1) / (y2 - y1)
+                xm = ((yc - y1) ** 2 + x1 ** 2 - xc ** 2 - 2 * m * xc * (yc - y1)) / (2 * (x1 - xc - m * (yc - y1)))
+                ym = m * (xm - xc) + yc
+                r = math.hypot(xm - x1, ym - y1)
+            except ZeroDivisionError:
+                r = math.inf
+        dev = abs(r - template.mu_r) if math.isfinite(r) else math.inf
+        labels.append(2 if dev <= 0.5 * template.sigma_r else 1 if dev <= template.sigma_r else 0)
+    return labels
+
+
+def scans(world: str, n: int) -> List[np.ndarray]:
+    sim = Simulator.from_world(world, seed=0)
+    out = []
+    for _ in range(n):
+        for _ in range(2):
+            sim.step()
+        out.append(sim.scan())
+    return out
+
+
+def timeit(fn, items, repeats: int) -> float:
+    best = []
+    for _ in range(3):
+        t = time.perf_counter()
+        for k in range(repeats):
+            fn(items[k % len(items)])
+        best.append((time.perf_counter() - t) / repeats)
+    return 1e3 * min(best)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--out", default=package_path("docs", "BENCHMARKS.md"))
+    args = ap.parse_args(argv)
+    rows: List[Dict[str, object]] = []
+    for world in ("lab_group_vs_single", "airport_terminal"):
+        sim = Simulator.from_world(world, seed=0)
+        cfg = sim.laser.config
+        items = scans(world, 20)
+        t_lit = timeit(lambda r, c=cfg: literal_thesis(r, c.angle_min, c.angle_increment, c.range_min, c.range_max,
+                                                       lc.TemplateParams()), items, max(20, args.repeats // 5))
+        for preset in ("thesis", "adaptive"):
+            for fit in ("thesis", "circumcircle", "least_squares"):
+                base = lc.PRESETS[preset]
+                params = lc.ClassifierParams(base.template, base.grouping, fit)
+                t = timeit(lambda r, p=params, c=cfg: lc.classify_scan(r, c.angle_min, c.angle_increment,
+                                                                       c.range_min, c.range_max, p), items, args.repeats)
+                rows.append({"world": world, "preset": preset, "fit": fit, "ms": t,
+                             "ratio": (t_lit / t) if preset == "thesis" and fit == "thesis" else None,
+                             "literal_ms": t_lit})
+    lines = ["## Leg classifier", "",
+             "`python benchmarks/bench_classifier.py`: `classify_scan` per 626-beam TIAGo scan (thesis Listing 5.1, "
+             "simulated, 0.06 m noise), best of 3 x %d calls, one core; %s, Python %s, %s. "
+             "Goal (issue 4): < 0.5 ms per scan. The literal column is a per-point Python transcription of "
+             "Alg 7/12 on the same scans (thesis preset)." % (args.repeats, platform.machine(), platform.python_version(),
+                                                             time.strftime("%Y-%m-%d")), "",
+             "| world | preset | circle fit | ms / scan | literal loop ms | speed-up vs literal |",
+             "|---|---|---|---:|---:|---:|"]
+    for r in rows:
+        lines.append("| %s | %s | %s | %.3f | %.3f | %s |" % (r["world"], r["preset"], r["fit"], r["ms"], r["literal_ms"],
+                                                          "%.1fx" % r["ratio"] if r["ratio"] else ""))
+    worst = max(r["ms"] for r in rows)
+    lines += ["", "Slowest configuration: %.3f ms per scan -> goal %s." % (worst, "met" if worst < 0.5 else "NOT met"), ""]
+    text = "\n".join(lines)
+    print(text)
+    if not args.no_write:
+        write_markdown_section(args.out, "## Leg classifier", text, BENCHMARKS_HEADER)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
