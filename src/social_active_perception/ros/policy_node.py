@@ -11,8 +11,9 @@ Publishes ``policy/decision`` (PolicyDecision, one per step, after the action's 
 (MarkerArray). Reads ``map`` (latched; for map-aware goals).
 
 Private parameters:
-  ~scenario (DISCOVER | DANGER, default DISCOVER), ~policy (deterministic; learned | dqn come with
-  the learning issue), ~preset (config/policy.yaml preset, default social), ~max_actions (20),
+  ~scenario (DISCOVER | DANGER, default DISCOVER), ~policy (deterministic | learned | dqn: the goal
+  comes from the learn_policy / train_dqn checkpoint ~model, learning/adapters.py), ~model (""),
+  ~preset (config/policy.yaml preset, default social), ~max_actions (20),
   ~max_time (600 s of ROS time), ~aggregation_window (1.0 s), ~conf_thresh (0.35),
   ~point_resolution (0.15 m), ~min_support (1 scan), ~dry_run (false: decide and publish, send no
   goal), ~log_file ("" = none; JSON lines, one flushed line per step), ~shutdown_when_done (false),
@@ -26,6 +27,7 @@ import json
 import math
 import os
 import threading
+from dataclasses import replace
 from typing import Any, Dict, Optional
 
 import numpy as np
@@ -92,8 +94,11 @@ class PolicyNode:
         self.policy_name = str(p.get("policy", "deterministic"))
         if self.policy_name not in POLICIES:
             raise ValueError("~policy must be one of %s, got %r" % (POLICIES, self.policy_name))
+        self.learned = None  # learning/adapters.py: goal from a learned model (rewards still Eq 5.20)
         if self.policy_name != "deterministic":
-            raise ValueError("~policy %r is not available yet (learning issue); use deterministic" % self.policy_name)
+            from social_active_perception.learning.adapters import make_learned_adapter
+
+            self.learned = make_learned_adapter(self.policy_name, str(p.get("model", "")))
         preset = str(p.get("preset", "social"))
         self.max_actions = int(p.get("max_actions", 20))
         self.max_time = float(p.get("max_time", 600.0))
@@ -219,6 +224,10 @@ class PolicyNode:
             if robot is None:
                 continue
             decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people)
+            if self.learned is not None:
+                goal, _ = self.learned.decide(robot, snap)
+                decision = replace(decision, goal=goal, target_kind=None, target_cluster=None, target_centroid=None,
+                                   fallback="goal from the %s model" % self.policy_name)
             self.publish_clusters(decision)
             outcome = self.execute(decision)
             previous = decision
