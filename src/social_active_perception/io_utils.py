@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 import yaml
 
@@ -98,3 +98,20 @@ def write_markdown_section(path: str, title: str, body: str, header: str = "") -
 
 BENCHMARKS_HEADER = "# Benchmarks\n\nEach section is written by its benchmark script; numbers are measured, never typed.\n"
 """First lines of docs/BENCHMARKS.md when a benchmark creates it."""
+
+
+def read_jsonl(path: str) -> List[Any]:
+    """Records of a JSON-lines file; blank lines and a last line cut by an interruption are skipped."""
+    out: List[Any] = []
+    if not os.path.exists(path):
+        return out
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                continue
+    return out

@@ -32,7 +32,12 @@ from social_active_perception.evaluation.episode import (
     StaticAdapter,
     run_episode,
 )
-from social_active_perception.io_utils import PACKAGE_ROOT, atomic_write_json, write_markdown_section
+from social_active_perception.io_utils import (
+    PACKAGE_ROOT,
+    atomic_write_json,
+    read_jsonl,
+    write_markdown_section,
+)
 from social_active_perception.perception import leg_classifier as lc
 
 LAB_WORLDS = ("lab_only_obstacles", "lab_group_vs_single", "lab_queue", "lab_occlusion_target",
@@ -111,19 +116,8 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
 
 
 def load_done(path: str) -> Dict[str, Dict[str, Any]]:
-    done: Dict[str, Dict[str, Any]] = {}
-    if os.path.exists(path):
-        with open(path, encoding="utf-8") as f:
-            for line in f:
-                line = line.strip()
-                if not line:
-                    continue
-                try:
-                    rec = json.loads(line)
-                except ValueError:
-                    continue  # a line cut by an interruption
-                done[rec["key"]] = rec
-    return done
+    """Finished runs of an earlier (maybe interrupted) campaign, by run key."""
+    return {rec["key"]: rec for rec in read_jsonl(path)}
 
 
 def summarize(records: List[Dict[str, Any]]) -> Dict[str, Any]:

@@ -35,7 +35,7 @@ from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from social_active_perception.evaluation.episode import PolicyAdapter
-from social_active_perception.io_utils import atomic_write_bytes
+from social_active_perception.io_utils import atomic_write_bytes, read_jsonl
 from social_active_perception.learning.state import STATE_SHAPE, encode_state
 
 CHECKPOINT_FORMAT = "social_active_perception.learning.policy.v1"
@@ -129,20 +129,6 @@ def collect(world: str, scenario: str, seeds: Iterable[int], out_path: str, max_
             n_new += len(rec.records)
             found.append(res.people_found)
     return {"new_pairs": n_new, "runs": len(found), "people_found": found}
-
-
-def read_jsonl(path: str) -> List[Dict[str, Any]]:
-    out = []
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                out.append(json.loads(line))
-            except ValueError:
-                continue  # a line cut by an interruption
-    return out
 
 
 def pairs_from_records(records: Sequence[Dict[str, Any]], run_key: str = "") -> List[Tuple[str, np.ndarray, np.ndarray]]:

@@ -25,7 +25,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from social_active_perception.io_utils import PACKAGE_ROOT, atomic_write_json
+from social_active_perception.io_utils import PACKAGE_ROOT, atomic_write_json, read_jsonl
 
 DEMO_BAG = os.path.join("real", "leg_tracker_training", "demo_stationary_simple_environment.bag")
 BAG_TOPICS = ["scan_raw", "scan_likely", "scan_undefined", "points_likely", "points_undefined", "detections",
@@ -151,11 +151,7 @@ def score_run(log_path: str, monitor: Monitor, match_radius: float = 0.5) -> Dic
     false_places: List[np.ndarray] = []
     per_step = []
     n_true = 0
-    if os.path.exists(log_path):
-        with open(log_path, encoding="utf-8") as f:
-            records = [json.loads(line) for line in f if line.strip()]
-    else:
-        records = []
+    records = read_jsonl(log_path)
     for rec in records:
         people = np.asarray(rec["state_after"]["people"], dtype=float).reshape(-1, 2)
         truth, ids = monitor.truth_at(float(rec["time"]))
