@@ -11,8 +11,8 @@ import numpy as np
 import rospy
 import rostest
 
-from social_active_perception.learning.ros_backend import RosBackend
 from social_active_perception.learning.task_env import Move, SocialActivePerceptionEnv
+from social_active_perception.ros.learning_backend import RosBackend
 
 PKG = "social_active_perception"
 

@@ -18,7 +18,7 @@ Two back-ends with the same interface:
 
 * :class:`InProcessBackend` steps the simulator core (:class:`sim.simulator.Simulator`) directly,
   as fast as the CPU allows (what training uses);
-* ``ros_backend.RosBackend`` talks to ``stage_sim_node`` (or a real robot) through ``scan_raw``,
+* ``social_active_perception.ros.learning_backend.RosBackend`` talks to ``stage_sim_node`` (or a real robot) through ``scan_raw``,
   ``mobile_base_controller/odom``, ``mobile_base_controller/cmd_vel`` and the node's ``~reset``,
   ``~pause``, ``~step``, ``~teleport`` services (lock-step: paused, stepped by the env).
 
