@@ -36,7 +36,7 @@ from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.msg import DetectedPeople
 from social_active_perception.perception.dr_spaam.detector import DEFAULT_CONFIG_PATH, Detector
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
-from social_active_perception.ros.params import ParamReader
+from social_active_perception.ros.params import ParamReader, build_node
 
 DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
 MARKER_RADIUS = 0.2
@@ -154,10 +154,5 @@ class DrSpaamNode:
 
 
 def main() -> None:
-    rospy.init_node("dr_spaam")
-    try:
-        DrSpaamNode()
-    except (KeyError, ValueError) as e:
-        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
-        raise SystemExit(2) from None
+    build_node("dr_spaam", DrSpaamNode)
     rospy.spin()

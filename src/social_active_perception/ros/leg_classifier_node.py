@@ -16,7 +16,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 
 from social_active_perception.perception import leg_classifier as lc
 from social_active_perception.ros.laser import ScanError, scan_to_arrays, scan_with_ranges, xy_to_pointcloud2
-from social_active_perception.ros.params import ParamReader
+from social_active_perception.ros.params import ParamReader, build_node
 
 
 class LegClassifierNode:
@@ -61,10 +61,5 @@ class LegClassifierNode:
 
 
 def main() -> None:
-    rospy.init_node("leg_classifier")
-    try:
-        LegClassifierNode()
-    except (KeyError, ValueError) as e:
-        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
-        raise SystemExit(2) from None
+    build_node("leg_classifier", LegClassifierNode)
     rospy.spin()

@@ -58,7 +58,7 @@ from social_active_perception.ros.grid_msgs import (
     scan_points_in_base,
 )
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
-from social_active_perception.ros.params import ParamReader
+from social_active_perception.ros.params import ParamReader, build_node
 
 
 class NavServerNode:
@@ -353,10 +353,5 @@ class NavServerNode:
 
 
 def main() -> None:
-    rospy.init_node("nav_server")
-    try:
-        NavServerNode()
-    except (KeyError, ValueError, TypeError) as e:
-        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
-        raise SystemExit(2) from None
+    build_node("nav_server", NavServerNode)
     rospy.spin()

@@ -1,10 +1,12 @@
 """Reading node parameters once, from private (~) names, and logging the effective configuration."""
 from __future__ import annotations
 
-from typing import Any, Dict
+from typing import Any, Callable, Dict, TypeVar
 
 import rospy
 import yaml
+
+T = TypeVar("T")
 
 REQUIRED = object()
 """Marker default: the parameter has no default and its absence is an error."""
@@ -34,3 +36,14 @@ class ParamReader:
 
     def log(self, node: str) -> None:
         rospy.loginfo("%s configuration:\n%s", node, yaml.safe_dump(self.used, sort_keys=True).rstrip())
+
+
+def build_node(name: str, factory: Callable[[], T]) -> T:
+    """``rospy.init_node(name)`` and ``factory()``; a bad configuration (KeyError / ValueError /
+    TypeError from the parameters) is logged as fatal and exits with status 2, like every node here."""
+    rospy.init_node(name)
+    try:
+        return factory()
+    except (KeyError, ValueError, TypeError) as e:
+        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
+        raise SystemExit(2) from None

@@ -45,7 +45,7 @@ from social_active_perception.policy import DeterministicPolicy, load_policy_con
 from social_active_perception.ros.grid_msgs import GridMsgError, grid_from_msg, pose2d_from_transform
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
 from social_active_perception.ros.move_base_client import SUCCEEDED, MoveBaseClient
-from social_active_perception.ros.params import ParamReader
+from social_active_perception.ros.params import ParamReader, build_node
 from social_active_perception.ros.sim_msgs import quaternion_from_yaw
 
 POLICIES = ("deterministic", "learned", "dqn")
@@ -345,12 +345,7 @@ class PolicyNode:
 
 
 def main() -> None:
-    rospy.init_node("active_perception_policy")
-    try:
-        node = PolicyNode()
-    except (KeyError, ValueError) as e:
-        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
-        raise SystemExit(2) from None
+    node = build_node("active_perception_policy", PolicyNode)
     def loop() -> None:
         try:
             node.run()

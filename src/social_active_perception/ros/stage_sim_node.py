@@ -39,7 +39,7 @@ from social_active_perception.io_utils import package_path
 from social_active_perception.msg import SimPeople
 from social_active_perception.ros import sim_msgs
 from social_active_perception.ros.grid_msgs import grid_to_msg
-from social_active_perception.ros.params import ParamReader
+from social_active_perception.ros.params import ParamReader, build_node
 from social_active_perception.sim.simulator import Simulator, load_sim_config
 from social_active_perception.sim.world import load_world
 from social_active_perception.srv import (
@@ -208,10 +208,5 @@ class StageSimNode:
 
 
 def main() -> None:
-    rospy.init_node("stage_sim")
-    try:
-        node = StageSimNode()
-    except (KeyError, ValueError) as e:
-        rospy.logfatal("%s: bad configuration: %s" % (rospy.get_name(), e))
-        raise SystemExit(2) from None
+    node = build_node("stage_sim", StageSimNode)
     node.spin()
