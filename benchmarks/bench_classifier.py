@@ -10,6 +10,7 @@ writes the ``## Leg classifier`` section of docs/BENCHMARKS.md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import platform
@@ -81,12 +82,23 @@ def timeit(fn, items, repeats: int) -> float:
     return 1e3 * min(best)
 
 
+# (preset, circle fits timed with it); the first fit of each preset is the preset's own for the
+# smoothed ones (denoised / approach: median smoothing + geometric fit).
+PRESET_FITS = (
+    ("thesis", ("thesis", "circumcircle", "least_squares")),
+    ("adaptive", ("thesis", "circumcircle", "least_squares")),
+    ("denoised", ("geometric", "least_squares")),
+    ("approach", ("geometric",)),
+)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--no-write", action="store_true")
     ap.add_argument("--out", default=package_path("docs", "BENCHMARKS.md"))
     args = ap.parse_args(argv)
+    load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows: List[Dict[str, object]] = []
     for world in ("lab_group_vs_single", "airport_terminal"):
         sim = Simulator.from_world(world, seed=0)
@@ -94,10 +106,9 @@ def main(argv=None) -> int:
         items = scans(world, 20)
         t_lit = timeit(lambda r, c=cfg: literal_thesis(r, c.angle_min, c.angle_increment, c.range_min, c.range_max,
                                                        lc.TemplateParams()), items, max(20, args.repeats // 5))
-        for preset in ("thesis", "adaptive"):
-            for fit in ("thesis", "circumcircle", "least_squares"):
-                base = lc.PRESETS[preset]
-                params = lc.ClassifierParams(base.template, base.grouping, fit)
+        for preset, fits in PRESET_FITS:
+            for fit in fits:
+                params = dataclasses.replace(lc.PRESETS[preset], circle_fit=fit)
                 t = timeit(lambda r, p=params, c=cfg: lc.classify_scan(r, c.angle_min, c.angle_increment,
                                                                        c.range_min, c.range_max, p), items, args.repeats)
                 rows.append({"world": world, "preset": preset, "fit": fit, "ms": t,
@@ -107,15 +118,22 @@ def main(argv=None) -> int:
              "`python benchmarks/bench_classifier.py`: `classify_scan` per 626-beam TIAGo scan (thesis Listing 5.1, "
              "simulated, 0.06 m noise), best of 3 x %d calls, one core; %s, Python %s, %s. "
              "Goal (issue 4): < 0.5 ms per scan. The literal column is a per-point Python transcription of "
-             "Alg 7/12 on the same scans (thesis preset)." % (args.repeats, platform.machine(), platform.python_version(),
-                                                             time.strftime("%Y-%m-%d")), "",
-             "| world | preset | circle fit | ms / scan | literal loop ms | speed-up vs literal |",
-             "|---|---|---|---:|---:|---:|"]
+             "Alg 7/12 on the same scans (thesis preset); `x thesis preset` = time / the thesis preset's on the same "
+             "world (robust to machine load; 1-min load average at the start: %.1f on %d cores)."
+             % (args.repeats, platform.machine(), platform.python_version(), time.strftime("%Y-%m-%d"), load0,
+                os.cpu_count() or 0), "",
+             "| world | preset | circle fit | ms / scan | x thesis preset | literal loop ms | speed-up vs literal |",
+             "|---|---|---|---:|---:|---:|---:|"]
+    base_ms = {r["world"]: r["ms"] for r in rows if r["preset"] == "thesis" and r["fit"] == "thesis"}
     for r in rows:
-        lines.append("| %s | %s | %s | %.3f | %.3f | %s |" % (r["world"], r["preset"], r["fit"], r["ms"], r["literal_ms"],
-                                                          "%.1fx" % r["ratio"] if r["ratio"] else ""))
-    worst = max(r["ms"] for r in rows)
-    lines += ["", "Slowest configuration: %.3f ms per scan -> goal %s." % (worst, "met" if worst < 0.5 else "NOT met"), ""]
+        lines.append("| %s | %s | %s | %.3f | %.2f | %.3f | %s |" % (
+            r["world"], r["preset"], r["fit"], r["ms"], r["ms"] / base_ms[r["world"]], r["literal_ms"],
+            "%.1fx" % r["ratio"] if r["ratio"] else ""))
+    worst = {}
+    for r in rows:
+        worst[r["preset"]] = max(worst.get(r["preset"], 0.0), r["ms"])
+    lines += ["", "Slowest configuration per preset (goal < 0.5 ms): " + "; ".join(
+        "%s %.3f ms (%s)" % (k, v, "met" if v < 0.5 else "NOT met") for k, v in worst.items()) + ".", ""]
     text = "\n".join(lines)
     print(text)
     if not args.no_write:

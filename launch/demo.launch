@@ -11,7 +11,8 @@
   <arg name="scenario" default="DANGER" doc="DANGER | DISCOVER"/>
   <arg name="max_actions" default="5"/>
   <arg name="log_file" default="" doc="policy JSON-lines log"/>
-  <arg name="preset" default="adaptive" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="preset" default="approach"
+       doc="leg classifier preset: thesis | adaptive | denoised | approach (approach: far people UNDEFINED, LIKELY as the robot gets closer, thesis 6.3; docs/RESULTS.md Approach)"/>
   <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint"/>
   <arg name="hybrid" default="false"

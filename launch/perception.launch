@@ -9,7 +9,8 @@
   <arg name="scan" default="scan_raw" doc="input LaserScan topic (TIAGo: /scan_raw)"/>
   <arg name="classifier_config" default="$(find social_active_perception)/config/leg_classifier.yaml"
        doc="YAML with the ~classifier parameters"/>
-  <arg name="preset" default="thesis" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="preset" default="thesis"
+       doc="leg classifier preset: thesis | adaptive | denoised | approach (leg_classifier.PRESETS; overrides config/leg_classifier.yaml's preset)"/>
   <arg name="detector" default="true" doc="start the DR-SPAAM detector node"/>
   <arg name="hybrid" default="true" doc="detector input: true = scan_likely (hybrid), false = the raw scan"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt"

@@ -1,6 +1,7 @@
 """Template leg classifier (thesis Alg 5-13, Eq 4.1-4.5): exact values and analytic scenes."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -203,8 +204,7 @@ def test_empty_scan():
     st.sampled_from(lc.CIRCLE_FITS),
 )
 def test_any_ranges_never_crash_and_outputs_are_consistent(ranges, preset, fit):
-    base = lc.PRESETS[preset]
-    params = lc.ClassifierParams(base.template, base.grouping, fit)
+    params = dataclasses.replace(lc.PRESETS[preset], circle_fit=fit)
     out = lc.classify_scan(ranges, ANGLE_MIN, ANGLE_INC, RANGE_MIN, RANGE_MAX, params)
     n = len(ranges)
     assert out.labels.shape == (n,) and out.likely_ranges.shape == (n,) and out.undefined_ranges.shape == (n,)

@@ -17,6 +17,23 @@ Faithful to the thesis (preset ``thesis``) with documented options beside it:
   true circle only when the middle point bisects the arc.
 - ``grouping.split_on_invalid``: the thesis drops invalid beams first, so two points either side
   of an ``inf`` beam are "consecutive"; this option splits groups there.
+- ``smoothing.mode = "median"``: a range-adaptive median filter of the ranges before grouping and
+  fitting (the window covers ``smoothing.extent`` metres across the beams at each beam's range).
+  Under the simulator's N(0, 0.06 m) range noise, consecutive points on one leg differ by
+  ~0.085 m, so at close range (many beams per leg) a leg falls apart into 2-point fragments with
+  near-zero radii and the LIKELY share *falls* as the robot approaches (docs/RESULTS.md
+  "Approach"); the median keeps the leg in one group and the fit on its many points stable.
+  Output points, scans and labels stay those of the raw beams.
+- ``template.likely_min_points``: a group needs this many points to be LIKELY (else it is at most
+  UNDEFINED): a radius from 2-4 noisy points says little, which is the thesis' premise (6.3) that
+  a far person is uncertain and becomes LIKELY as the robot approaches.
+- ``circle_fit = "geometric"``: geometric least-squares circle (Gauss-Newton from the algebraic
+  fit) over all points of a group.
+
+Presets (:data:`PRESETS`): ``thesis`` (as written), ``adaptive`` (range-adaptive grouping +
+circumcircle), ``approach`` (``adaptive`` + median smoothing + wider grouping base + geometric
+fit + ``likely_min_points`` 8: the LIKELY share rises as the robot approaches, measured by
+``approach_study``) and ``denoised`` (``approach`` without the point-count rule).
 """
 from __future__ import annotations
 
@@ -33,8 +50,9 @@ LABEL_UNDEFINED = 1
 LABEL_LIKELY = 2
 LABEL_NAMES = {LABEL_NONE: "NONE", LABEL_REJECTED: "REJECTED", LABEL_UNDEFINED: "UNDEFINED", LABEL_LIKELY: "LIKELY"}
 
-CIRCLE_FITS = ("thesis", "circumcircle", "least_squares")
+CIRCLE_FITS = ("thesis", "circumcircle", "least_squares", "geometric")
 GROUPING_MODES = ("fixed", "adaptive")
+SMOOTHING_MODES = ("none", "median")
 
 
 @dataclass(frozen=True)
@@ -46,6 +64,7 @@ class TemplateParams:
     norm_factor: float = 0.1  # NORM_FACTOR
     likely_sigmas: float = 0.5  # STDDEV_THRESHOLDS[0]
     undefined_sigmas: float = 1.0  # STDDEV_THRESHOLDS[1]
+    likely_min_points: int = 0  # not in the thesis: groups with fewer points are at most UNDEFINED
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mu_r) and math.isfinite(self.sigma_r)) or self.sigma_r <= 0:
@@ -54,6 +73,8 @@ class TemplateParams:
             raise ValueError(
                 "need 0 <= likely_sigmas <= undefined_sigmas, got %r, %r" % (self.likely_sigmas, self.undefined_sigmas)
             )
+        if int(self.likely_min_points) != self.likely_min_points or self.likely_min_points < 0:
+            raise ValueError("likely_min_points must be an integer >= 0, got %r" % (self.likely_min_points,))
 
 
 @dataclass(frozen=True)
@@ -77,10 +98,38 @@ class GroupingParams:
 
 
 @dataclass(frozen=True)
+class SmoothingParams:
+    """Range-adaptive median filter of the ranges before Alg 7 (not in the thesis; ``none`` = thesis).
+
+    Beam i gets the median of the ``2 h_i + 1`` beams around it, ``h_i = min(max_half_window,
+    floor(extent / (2 r_i |angle_increment|)))``: the window spans about ``extent`` metres
+    across the beams at the beam's own range, so far objects (few beams) are left alone and near
+    ones (many beams, where the noise dominates the shape) are smoothed. (Scaling it by the median
+    range of the beam and its neighbours instead was measured: template recall in the simulated
+    crowd 0.50 instead of 0.56.) A 1D median keeps steps and runs of at least ``h + 1`` equal beams and
+    erases narrower ones: objects narrower than ~``extent / 2`` (a 6 cm pole at 0.1 m) vanish
+    into their background, legs (>= 8 cm wide) stay.
+    """
+
+    mode: str = "none"  # "none" (thesis) or "median"
+    extent: float = 0.1  # m, lateral width of the window at the beam's range
+    max_half_window: int = 6  # beams each side at most
+
+    def __post_init__(self) -> None:
+        if self.mode not in SMOOTHING_MODES:
+            raise ValueError("smoothing mode must be one of %s, got %r" % (SMOOTHING_MODES, self.mode))
+        if not (math.isfinite(self.extent) and self.extent >= 0):
+            raise ValueError("smoothing extent must be finite and >= 0, got %r" % (self.extent,))
+        if int(self.max_half_window) != self.max_half_window or self.max_half_window < 0:
+            raise ValueError("max_half_window must be an integer >= 0, got %r" % (self.max_half_window,))
+
+
+@dataclass(frozen=True)
 class ClassifierParams:
     template: TemplateParams = field(default_factory=TemplateParams)
     grouping: GroupingParams = field(default_factory=GroupingParams)
     circle_fit: str = "thesis"
+    smoothing: SmoothingParams = field(default_factory=SmoothingParams)
 
     def __post_init__(self) -> None:
         if self.circle_fit not in CIRCLE_FITS:
@@ -98,11 +147,13 @@ class ClassifierParams:
         t.update(d.pop("template", None) or {})
         g = dict(base.grouping.__dict__)
         g.update(d.pop("grouping", None) or {})
+        sm = dict(base.smoothing.__dict__)
+        sm.update(d.pop("smoothing", None) or {})
         fit = d.pop("circle_fit", base.circle_fit)
         if d:
             raise ValueError("unknown leg classifier parameters: %s" % sorted(d))
         try:
-            return cls(TemplateParams(**t), GroupingParams(**g), fit)
+            return cls(TemplateParams(**t), GroupingParams(**g), fit, SmoothingParams(**sm))
         except TypeError as e:  # unknown nested key
             raise ValueError("bad leg classifier parameter: %s" % e) from None
 
@@ -113,6 +164,27 @@ PRESETS = {
     # Range-adaptive grouping that splits at invalid beams, exact circumcircle.
     "adaptive": ClassifierParams(
         grouping=GroupingParams(mode="adaptive", split_on_invalid=True), circle_fit="circumcircle"
+    ),
+    # For a noisy scanner (the simulator's / PAL Gazebo's N(0, 0.06 m)), thesis template:
+    # - median over ~0.1 m across the beams (smoothing): keeps a near leg in one group;
+    # - grouping base 0.1 m (~1.2 x the 0.085 m spread of the difference of two noisy ranges);
+    # - geometric least-squares circle over all points of a group (the 3-point circle of a noisy
+    #   arc is near random; the algebraic fit under-sizes a noisy 0.11 m cone to ~0.09 m);
+    # - LIKELY only from 8 points on (a 0.0666 m leg shows 8 TIAGo beams from ~3 m): fewer noisy
+    #   points are UNDEFINED, which is the thesis' premise (6.3) that a far person is uncertain.
+    # Measured by approach_study (docs/RESULTS.md "Approach").
+    "approach": ClassifierParams(
+        grouping=GroupingParams(mode="adaptive", split_on_invalid=True, adaptive_base=0.1),
+        circle_fit="geometric",
+        smoothing=SmoothingParams(mode="median", extent=0.1, max_half_window=10),
+        template=TemplateParams(likely_min_points=8),
+    ),
+    # ``approach`` without the point-count rule: far legs can be LIKELY too (for detection
+    # pipelines that only see scan_likely, e.g. the hybrid).
+    "denoised": ClassifierParams(
+        grouping=GroupingParams(mode="adaptive", split_on_invalid=True, adaptive_base=0.1),
+        circle_fit="geometric",
+        smoothing=SmoothingParams(mode="median", extent=0.1, max_half_window=10),
     ),
 }
 
@@ -172,15 +244,52 @@ def template_score(radius: np.ndarray, template: TemplateParams) -> np.ndarray:
     return np.where(np.isfinite(r), out, 0.0)
 
 
-def assign_class(radius: np.ndarray, template: TemplateParams) -> np.ndarray:
-    """LIKELY inside mu +- likely_sigmas*sigma, UNDEFINED inside mu +- undefined_sigmas*sigma, else REJECTED."""
+def assign_class(radius: np.ndarray, template: TemplateParams, sizes: Optional[np.ndarray] = None) -> np.ndarray:
+    """LIKELY inside mu +- likely_sigmas*sigma, UNDEFINED inside mu +- undefined_sigmas*sigma, else REJECTED.
+
+    With ``sizes`` (points per group) a group with fewer than ``template.likely_min_points`` points
+    is at most UNDEFINED (0 = the thesis' rule, sizes ignored). (A softer variant, a LIKELY band
+    narrowed by ``sqrt(min(1, n / F))``, was measured and dropped: the simulator's lab people have
+    legs of exactly mu_r, so their far fits stay LIKELY: 79 % at 5 m for F = 8..16.)
+    """
     r = np.asarray(radius, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         dev = np.abs(r - template.mu_r)
     dev = np.where(np.isfinite(dev), dev, np.inf)
     out = np.full(r.shape, LABEL_REJECTED, dtype=np.int8)
     out[dev <= template.undefined_sigmas * template.sigma_r] = LABEL_UNDEFINED
-    out[dev <= template.likely_sigmas * template.sigma_r] = LABEL_LIKELY
+    likely = dev <= template.likely_sigmas * template.sigma_r
+    if sizes is not None and template.likely_min_points > 0:
+        likely &= np.asarray(sizes).reshape(r.shape) >= template.likely_min_points
+    out[likely] = LABEL_LIKELY
+    return out
+
+
+def median_smooth(ranges: np.ndarray, valid: np.ndarray, angle_increment: float, params: SmoothingParams) -> np.ndarray:
+    """Range-adaptive median of the ranges (:class:`SmoothingParams`); returns a new array.
+
+    Only valid beams are changed; invalid beams count as ``+inf`` inside a window, so a beam whose
+    window is mostly invalid becomes ``inf`` (invalid). The scan ends are padded with the edge
+    value. Vectorised: one pass per half-window size (at most ``max_half_window``), none per beam.
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    out = r.copy()
+    if params.mode == "none" or params.max_half_window <= 0 or r.size < 3 or not valid.any():
+        return out
+    rv = np.where(valid, r, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = np.floor(params.extent / (2.0 * rv * abs(angle_increment)))
+    h = np.where(valid & np.isfinite(h), np.minimum(h, params.max_half_window), 0).astype(np.int64)
+    k_max = int(h.max())
+    if k_max == 0:
+        return out
+    padded = np.pad(rv, k_max, mode="edge")
+    for k in range(1, k_max + 1):  # loop over window sizes, not beams
+        sel = np.flatnonzero(h == k)
+        if sel.size == 0:
+            continue
+        windows = padded[sel[:, None] + (k_max - k) + np.arange(2 * k + 1)[None, :]]
+        out[sel] = np.partition(windows, k, axis=1)[:, k]
     return out
 
 
@@ -219,15 +328,20 @@ def circle_least_squares(points: np.ndarray, group_id: np.ndarray, n_groups: int
     """Algebraic (Kasa) least-squares circle per group, vectorised with bincount sums."""
     x, y = points[:, 0], points[:, 1]
 
-    def s(v: np.ndarray) -> np.ndarray:
-        return np.bincount(group_id, weights=v, minlength=n_groups)
+    def sums(*cols: np.ndarray) -> np.ndarray:  # per-group sums of several columns in one bincount
+        k = len(cols)
+        idx = (group_id[:, None] * k + np.arange(k)[None, :]).ravel()
+        return np.bincount(idx, weights=np.stack(cols, axis=1).ravel(), minlength=k * n_groups).reshape(n_groups, k)
 
-    n = s(np.ones_like(x))
+    s0 = sums(np.ones_like(x), x, y)
+    n = s0[:, 0]
     # Centre the data per group for conditioning.
-    mx, my = s(x) / n, s(y) / n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mx, my = s0[:, 1] / n, s0[:, 2] / n
     u, v = x - mx[group_id], y - my[group_id]
-    suu, svv, suv = s(u * u), s(v * v), s(u * v)
-    suuu, svvv, suvv, svuu = s(u**3), s(v**3), s(u * v * v), s(v * u * u)
+    uu, vv = u * u, v * v
+    s1 = sums(uu, vv, u * v, uu * u, vv * v, u * vv, v * uu)
+    suu, svv, suv, suuu, svvv, suvv, svuu = (s1[:, j] for j in range(7))
     det = suu * svv - suv * suv
     b1 = 0.5 * (suuu + suvv)
     b2 = 0.5 * (svvv + svuu)
@@ -236,6 +350,46 @@ def circle_least_squares(points: np.ndarray, group_id: np.ndarray, n_groups: int
         vc = (b2 * suu - b1 * suv) / det
         r = np.sqrt(uc * uc + vc * vc + (suu + svv) / n)
     return np.stack([uc + mx, vc + my], axis=-1), r
+
+
+def circle_geometric(points: np.ndarray, group_id: np.ndarray, n_groups: int, iterations: int = 3) -> tuple:
+    """Geometric least-squares circle per group (min sum (|p - c| - r)^2), Gauss-Newton from the Kasa fit.
+
+    The algebraic (Kasa) fit underestimates the radius of a short, noisy arc (a 0.11 m cone seen
+    under N(0, 0.06 m) noise fits at ~0.09-0.10 m); the geometric fit removes part of that bias.
+    Vectorised over groups: per iteration one bincount and a closed-form 3x3 solve of the normal
+    equations. A group whose system is singular keeps its circle for that step.
+    """
+    c, r = circle_least_squares(points, group_id, n_groups)
+    x, y = points[:, 0], points[:, 1]
+    ok = np.isfinite(r) & np.all(np.isfinite(c), axis=1)
+    cx, cy, rr = np.where(ok, c[:, 0], 0.0), np.where(ok, c[:, 1], 0.0), np.where(ok, r, 1.0)
+    n = np.bincount(group_id, minlength=n_groups).astype(np.float64)
+    idx8 = (group_id[:, None] * 8 + np.arange(8)[None, :]).ravel()  # one bincount for the 8 per-group sums
+    for _ in range(int(iterations)):  # a fixed handful of iterations, vectorised over all groups
+        dx, dy = x - cx[group_id], y - cy[group_id]
+        d = np.hypot(dx, dy)
+        safe = np.where(d > 0, d, 1.0)
+        ux, uy = np.where(d > 0, dx / safe, 0.0), np.where(d > 0, dy / safe, 0.0)
+        e = d - rr[group_id]
+        cols = np.stack([ux * ux, uy * uy, ux * uy, ux, uy, ux * e, uy * e, e], axis=1)
+        sm = np.bincount(idx8, weights=cols.ravel(), minlength=8 * n_groups).reshape(n_groups, 8)
+        # J = [-ux, -uy, -1]; normal equations (J^T J) delta = -J^T e with the symmetric
+        # J^T J = [[A, B, C], [B, D, E], [C, E, n]], solved in closed form (adjugate / determinant).
+        a_, d_, b_, c_, e_ = sm[:, 0], sm[:, 1], sm[:, 2], sm[:, 3], sm[:, 4]
+        f_ = n
+        g0, g1, g2 = sm[:, 5], sm[:, 6], sm[:, 7]
+        c00, c01, c02 = d_ * f_ - e_ * e_, c_ * e_ - b_ * f_, b_ * e_ - c_ * d_
+        c11, c12, c22 = a_ * f_ - c_ * c_, b_ * c_ - a_ * e_, a_ * d_ - b_ * b_
+        det = a_ * c00 + b_ * c01 + c_ * c02
+        good = ok & np.isfinite(det) & (np.abs(det) > 1e-18)
+        inv = np.where(good, 1.0 / np.where(good, det, 1.0), 0.0)
+        cx = cx + (c00 * g0 + c01 * g1 + c02 * g2) * inv
+        cy = cy + (c01 * g0 + c11 * g1 + c12 * g2) * inv
+        rr = rr + (c02 * g0 + c12 * g1 + c22 * g2) * inv
+    out_c = np.where(ok[:, None], np.stack([cx, cy], axis=-1), c)
+    out_r = np.where(ok, np.abs(rr), r)
+    return out_c, out_r
 
 
 def group_points(
@@ -279,9 +433,16 @@ def classify_scan(
     all_points = np.full((n_beams, 2), np.nan)
     all_points[valid] = polar_to_cartesian(r[valid], angles[valid])
 
+    if params.smoothing.mode != "none":
+        # Group and fit on the smoothed ranges; labels, points and output scans stay the raw beams'.
+        rs = median_smooth(r, valid, angle_increment, params.smoothing)
+        valid = valid & valid_mask(rs, range_min, range_max)
+    else:
+        rs = r
     beam_index = np.flatnonzero(valid)
-    pts = all_points[beam_index]
-    gid, n_all = group_points(pts, beam_index, r[beam_index], angle_increment, params.grouping)
+    pts = polar_to_cartesian(rs[beam_index], angles[beam_index]) if params.smoothing.mode != "none" \
+        else all_points[beam_index]
+    gid, n_all = group_points(pts, beam_index, rs[beam_index], angle_increment, params.grouping)
 
     sizes_all = np.bincount(gid, minlength=n_all) if n_all else np.zeros(0, dtype=np.int64)
     keep_group = sizes_all >= params.grouping.min_points
@@ -307,9 +468,10 @@ def classify_scan(
             c3, r3 = circle_thesis(p1, pc, p2)
         elif params.circle_fit == "circumcircle":
             c3, r3 = circle_circumcircle(p1, pc, p2)
+        elif params.circle_fit == "least_squares":
+            c3, r3 = circle_least_squares(pts[in_group], pgid[in_group], G)
         else:
-            sel = in_group
-            c3, r3 = circle_least_squares(pts[sel], pgid[sel], G)
+            c3, r3 = circle_geometric(pts[in_group], pgid[in_group], G)
         centers[three] = c3[three]
         radii[three] = r3[three]
         two = sizes == 2
@@ -318,7 +480,7 @@ def classify_scan(
         bad = ~np.isfinite(radii)  # NaN radius -> inf (Alg 12)
         radii[bad] = np.inf
 
-    group_labels = assign_class(radii, params.template)
+    group_labels = assign_class(radii, params.template, sizes)
     scores = template_score(radii, params.template)
 
     labels = np.full(n_beams, LABEL_NONE, dtype=np.int8)

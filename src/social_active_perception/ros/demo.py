@@ -204,7 +204,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--scenario", default="DANGER", choices=["DANGER", "DISCOVER"])
     ap.add_argument("--actions", type=int, default=5, help="policy actions before the run ends (default 5)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--preset", default="adaptive", help="leg classifier preset: thesis | adaptive")
+    ap.add_argument("--preset", default="approach",
+                    help="leg classifier preset: thesis | adaptive | denoised | approach (default: UNDEFINED -> LIKELY on approach)")
     ap.add_argument("--checkpoint", default="", help="detector checkpoint (default: perception.launch's)")
     ap.add_argument("--no-detector", action="store_true", help="leg classifier only")
     ap.add_argument("--hybrid", action="store_true",
