@@ -154,3 +154,47 @@ def test_detector_and_metrics_on_real_scans(shared_data):
     out = evaluate_ap(dets, confs, gts)
     assert out["num_gt"] >= 8 and out["num_scans"] == 8
     assert 0.0 <= out["ap_0.3"] <= 1.0 and 0.0 <= out["ap_0.5"] <= 1.0
+
+
+def _scan(ranges):
+    return data.Scan(0.0, 0.0, "laser", -1.0, 0.01, 0.05, 20.0, np.asarray(ranges, dtype=np.float64))
+
+
+def test_static_background_finds_the_wall_and_not_the_walker():
+    t, n = 40, 100
+    r = np.full((t, n), 5.0)
+    r[:, 90:] = np.inf  # no return there: never background
+    for k in range(t):  # a walker crossing beams 10..50, one beam per scan
+        r[k, 10 + k] = 2.0
+    r[::3, 60] = np.nan  # dropouts do not make a beam unstable
+    bg = data.static_background([_scan(x) for x in r])
+    assert bg.shape == (t, n)
+    assert not bg[:, 90:].any()
+    for k in range(t):
+        assert not bg[k, 10 + k]  # the walker's point
+    assert bg[:, 0:10].all() and bg[:, 51:60].all()
+    assert bg[1::3, 60].all() and not bg[::3, 60].any()
+
+
+def test_static_background_rejects_a_moving_scanner():
+    rng = np.random.default_rng(0)
+    scans = [_scan(rng.uniform(1.0, 8.0, 50)) for _ in range(20)]
+    with pytest.raises(ValueError, match="not stationary"):
+        data.static_background(scans)
+    with pytest.raises(ValueError, match="one beam count"):
+        data.static_background([_scan(np.ones(5)), _scan(np.ones(6))])
+
+
+def test_scan_poses_of_the_evaluation_bag(shared_data):
+    """left_laser in odom = odom->base_link (tf, ~100 Hz) composed with the static base_link->left_laser."""
+    scans = [s.scan for s in _evaluation(shared_data)]
+    with data.bag_file(data.real_path(data.EVAL_BAG, root=shared_data)) as path:
+        poses = data.scan_poses(path, scans)
+        with pytest.raises(KeyError, match="no tf chain"):
+            data.scan_poses(path, scans[:1], fixed_frame="map")
+    assert poses.shape == (873, 3)
+    # laser mounted at (0.850, 0.235) m, yaw 0.735 rad on the base; base at (37.74, 0.11, 0.924) at start
+    np.testing.assert_allclose(poses[0], [38.066, 0.931, 1.659], atol=2e-3)
+    steps = np.hypot(*np.diff(poses[:, :2], axis=0).T)
+    assert steps.max() < 0.3  # 7.5 Hz, the robot drives < 2.25 m/s
+    assert steps.sum() > 50.0  # the robot drives a loop of the building

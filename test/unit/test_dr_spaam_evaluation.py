@@ -93,3 +93,22 @@ def test_replace_section_keeps_other_sections():
     out2 = replace_section("# Results\n\n## A\na\n", "## Detection", "## Detection\nx\n")
     assert out2.endswith("## A\na\n\n## Detection\nx\n")
     assert replace_section("", "## Detection", "## Detection\nx").startswith("# Results")
+
+
+def test_static_scene_pipeline_suppresses_a_detection_on_static_scene():
+    """A detection on the wall the scanner has seen for 3 s is scaled to 0; the fixed-frame pose is used."""
+    det = _Fixed([[3.0, 0.0]], [0.9])  # on the wall of _item's scan (all ranges 3 m)
+    p = evaluation.StaticScenePipeline(evaluation.Pipeline("dr_spaam", det))
+    assert p.name == "dr_spaam+static"
+    items = []
+    for k in range(31):
+        it = _item([])
+        it.scan.stamp = 0.1 * k
+        items.append(it)
+    poses = np.tile([5.0, -2.0, 0.3], (len(items), 1))
+    with pytest.raises(ValueError, match="needs the scan poses"):
+        evaluation.evaluate_real_bag([p], items, None)
+    res = evaluation.evaluate_real_bag([p], items, None, poses)["dr_spaam+static"]
+    assert res.confs[0][0] == pytest.approx(0.9)  # new scene: nothing is static yet
+    assert res.confs[-1][0] == pytest.approx(0.0)
+    np.testing.assert_allclose(res.dets[-1], [[3.0, 0.0]])  # detections stay in the scan frame

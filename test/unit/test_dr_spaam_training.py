@@ -144,3 +144,24 @@ def test_real_samples_from_the_training_bags(shared_data):
     assert len(out) == 196  # 197 scans of positive_1 -> 196 pairs
     assert all(s.ranges.shape == (2, 768) and s.window == training.POSITIVE_WINDOW for s in out)
     assert all(0 < len(s.people) <= 2 for s in out)
+
+
+def test_known_negative_beams_are_negatives_outside_the_window():
+    s = _toy_sample(window=(-15.0, 15.0, 5.0))
+    bear = np.degrees(s.angles)
+    s.known_negative = np.abs(bear) > 60.0  # the wall far to the sides is static background
+    _, c, _ = training.make_example(s, np.random.default_rng(0), 1, 360, mirror_prob=0.0, focus_prob=0.0)
+    assert (c[np.abs(bear) > 60.0] == 0).all()
+    between = (np.abs(bear) > 15.5) & (np.abs(bear) <= 60.0)
+    assert (c[between] == training.IGNORE).all()
+    legs = s.ranges[0] < 3.0
+    assert (c[legs] == 1).all()  # the window's labels are unchanged
+
+
+def test_known_negative_follows_the_mirroring():
+    s = _toy_sample(window=training.NOTHING_LABELLED)
+    s.known_negative = np.degrees(s.angles) > 45.0  # one side only
+    _, c, _ = training.make_example(s, np.random.default_rng(0), 1, 360, mirror_prob=1.0, focus_prob=0.0)
+    # mirrored: beam k of the example is beam 359 - k of the scan, now at bearing -angle
+    flipped = np.degrees(-s.angles[::-1]) < -45.0
+    assert (c[flipped] == 0).all() and (c[~flipped] == training.IGNORE).all()

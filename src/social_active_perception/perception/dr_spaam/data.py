@@ -298,3 +298,81 @@ def legs_to_people(legs_xy: Any, max_leg_distance: float = 0.6) -> np.ndarray:
         people.append(0.5 * (legs[i] + legs[j]))
     people.extend(legs[~used])
     return np.asarray(people, dtype=np.float64).reshape(-1, 2)
+
+
+def static_background(scans: Sequence[Scan], tolerance: float = 0.05, min_stable: float = 0.9,
+                      min_static_share: float = 0.5) -> np.ndarray:
+    """Beams that hit the static scene, for scans of a *stationary* scanner: (T, N) bool.
+
+    A beam's background range is its median over the recording; the beam is *stable* if it is
+    within ``tolerance`` (m) of that median in at least ``min_stable`` of the scans (walls and
+    furniture; a beam swept by walking people is not; scans without a return on the beam are not
+    counted). A stable beam is background in a scan when
+    its range there is within ``tolerance`` of the median. Such points are certain negatives
+    (nobody stands still on one beam for 90 % of a recording in the leg_tracker bags), which the
+    authors' bearing-window labels leave unsupervised outside +-15 deg.
+
+    Raises ValueError when fewer than ``min_static_share`` of the beams are stable (the scanner
+    moved, the median is no background) or the scans differ in beam count.
+    """
+    if not scans:
+        return np.zeros((0, 0), dtype=bool)
+    if len({len(s.ranges) for s in scans}) != 1:
+        raise ValueError("static_background needs scans with one beam count")
+    r = np.stack([np.asarray(s.ranges, dtype=np.float64) for s in scans])
+    ok = np.isfinite(r) & (r > 0)
+    r = np.where(ok, r, np.nan)
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            med = np.nanmedian(r, axis=0)
+    near = ok & (np.abs(r - med[None]) < tolerance)
+    returns = ok.mean(axis=0) >= 0.5
+    stable = returns & (near.sum(axis=0) >= min_stable * np.maximum(1, ok.sum(axis=0)))
+    share = stable.sum() / max(1, returns.sum())
+    if share < min_static_share:
+        raise ValueError("only %.0f%% of the beams with returns are stable: the scanner is not stationary"
+                         % (100 * share))
+    return near & stable[None]
+
+
+def _yaw(q: Any) -> float:
+    return float(np.arctan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+
+
+def scan_poses(path: str, scans: Sequence[Scan], fixed_frame: str = "odom") -> np.ndarray:
+    """Planar pose ``(x, y, yaw)`` of each scan's frame in ``fixed_frame`` at its stamp: (T, 3).
+
+    From the bag's ``/tf`` (and ``/tf_static`` if present): the chain of transforms from the scan
+    frame up to ``fixed_frame``; each link is taken at the sample nearest the scan stamp (the bags'
+    odometry runs at ~100 Hz). Raises KeyError when the chain does not reach ``fixed_frame``.
+    """
+    topics = [t for t in ("/tf", "/tf_static") if t in bag_topics(path)]
+    links: Dict[str, Tuple[str, List[float], List[Tuple[float, float, float]]]] = {}
+    for _, _, _, msg in _read(path, topics):
+        for tr in msg.transforms:
+            parent = tr.header.frame_id.strip("/")
+            child = tr.child_frame_id.strip("/")
+            entry = links.setdefault(child, (parent, [], []))
+            entry[1].append(_stamp(tr.header))
+            entry[2].append((tr.transform.translation.x, tr.transform.translation.y, _yaw(tr.transform.rotation)))
+    series = {c: (p, np.asarray(ts), np.asarray(v)) for c, (p, ts, v) in links.items()}
+    out = np.zeros((len(scans), 3))
+    for k, s in enumerate(scans):
+        frame = s.frame_id.strip("/")
+        x, y, yaw = 0.0, 0.0, 0.0  # pose of the scan frame in `frame`
+        seen = set()
+        while frame != fixed_frame:
+            if frame not in series or frame in seen:
+                raise KeyError("no tf chain from %s to %s in %s" % (s.frame_id, fixed_frame, path))
+            seen.add(frame)
+            parent, ts, vals = series[frame]
+            j = int(np.argmin(np.abs(ts - s.stamp))) if ts.size > 1 else 0
+            px, py, pyaw = vals[j]
+            c, sn = np.cos(pyaw), np.sin(pyaw)
+            x, y, yaw = px + c * x - sn * y, py + sn * x + c * y, pyaw + yaw
+            frame = parent
+        out[k] = (x, y, yaw)
+    return out

@@ -24,6 +24,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from social_active_perception.io_utils import atomic_write_text, package_path, replace_markdown_section
+from social_active_perception.perception import leg_classifier as lc
 
 from . import data, evaluation, metrics, sim_scans
 from .detector import Detector
@@ -79,7 +80,7 @@ def evaluate_one(argv: Sequence[str]) -> None:
     ap.add_argument("--fov-min", type=float, default=None, help="deg; with --fov-max restricts dets and GT")
     ap.add_argument("--fov-max", type=float, default=None)
     ap.add_argument("--pipeline", default="hybrid", choices=PIPELINE_CHOICES)
-    ap.add_argument("--classifier", default="thesis", choices=("thesis", "adaptive"))
+    ap.add_argument("--classifier", default="thesis", choices=sorted(lc.PRESETS), help="leg classifier preset")
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--conf-thresh", type=float, default=evaluation.CONF_THRESH)
     ap.add_argument("--json", default=None, help="write the numbers to this JSON file")
@@ -136,6 +137,12 @@ def plot_pr(curves: Dict[str, Dict[str, np.ndarray]], path: str, title: str) -> 
 
 
 # --------------------------------------------------------------------------- full report
+HYBRID_PRESETS = ("thesis", "adaptive", "denoised")
+"""Leg classifier presets whose scan_likely feeds the detector in the report's hybrid pipelines."""
+TEMPLATE_PRESETS = ("thesis", "adaptive", "denoised", "approach")
+"""Presets reported as template-only pipelines."""
+
+
 def shipped_models() -> List[str]:
     return sorted(glob.glob(package_path("models", "*.pt")))
 
@@ -164,13 +171,15 @@ def full_report(argv: Sequence[str]) -> None:
     dets = [(m, Detector(checkpoint=m)) for m in models]
 
     def pipes(det: Detector) -> List[evaluation.Pipeline]:
-        return [evaluation.Pipeline("dr_spaam", det), evaluation.Pipeline("hybrid", det, "thesis"),
-                evaluation.Pipeline("hybrid", det, "adaptive")]
+        return [evaluation.Pipeline("dr_spaam", det)] + [evaluation.Pipeline("hybrid", det, c) for c in HYBRID_PRESETS]
 
     # data sets
     real_items = None
+    real_poses = None
     if not args.no_real and os.path.isfile(data.real_path(data.EVAL_BAG)):
         real_items = data.read_evaluation()
+        with data.bag_file(data.real_path(data.EVAL_BAG)) as bag:
+            real_poses = data.scan_poses(bag, [it.scan for it in real_items])
     rng = np.random.default_rng(7)
     base = sim_scans.EVAL_SEED_BASE
     seeds = list(range(base, base + args.seeds))
@@ -189,8 +198,7 @@ def full_report(argv: Sequence[str]) -> None:
             eps += evaluation.sim_episodes(w, [s + 20 for s in seeds], duration=args.duration, eval_every=5,
                                           warmup=5, pose="random", rng=rng)
         ch4[w] = eps
-    tmpl = evaluation.Pipeline("template", classifier="adaptive")
-    tmpl_t = evaluation.Pipeline("template", classifier="thesis")
+    templates = [evaluation.Pipeline("template", classifier=c) for c in TEMPLATE_PRESETS]
 
     rows_real: List[str] = []
     rows_sim: List[str] = []
@@ -201,8 +209,8 @@ def full_report(argv: Sequence[str]) -> None:
         label = _label(path, det)
         # real
         if real_items is not None:
-            ps = pipes(det)
-            res = evaluation.evaluate_real_bag(ps, real_items, data.EVAL_FOV_DEG)
+            ps: List[Any] = pipes(det) + [evaluation.StaticScenePipeline(evaluation.Pipeline("dr_spaam", det))]
+            res = evaluation.evaluate_real_bag(ps, real_items, data.EVAL_FOV_DEG, real_poses)
             for p in ps:
                 s = res[p.name].summary()
                 t = s["table"]
@@ -238,14 +246,14 @@ def full_report(argv: Sequence[str]) -> None:
                     _fmt(t["accuracy"], 2), _fmt(s["fp_per_scan"], 2), _fmt(s["ap_0.5"])))
     # template-only baselines
     if real_items is not None:
-        for tp in (tmpl_t, tmpl):
+        for tp in templates:
             s = evaluation.evaluate_real_bag([tp], real_items, data.EVAL_FOV_DEG)[tp.name].summary()
             t = s["table"]
             rows_real.append("| template only | %s | %s | %s | %s | %s | %s | - |" % (
                 tp.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2), _fmt(t["recall"], 2),
                 _fmt(s.get("peak_f1_0.5"), 2)))
     for w, eps in ch4.items():
-        for tp in (tmpl_t, tmpl):
+        for tp in templates:
             s = evaluation.evaluate_episodes([tp], eps)[tp.name].summary()
             t = s["table"]
             tables[w].append("| template only | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
@@ -261,8 +269,12 @@ def full_report(argv: Sequence[str]) -> None:
     lines = [SECTION, "",
              "Measured by `%s` (%.0f s, one CPU thread, torch %s; %s). Models: %s (cards in models/README.md). "
              "Pipelines: `dr_spaam` = the detector on the raw scan (\"DR-SPAAM only\"); `hybrid_<preset>` = the "
-             "template leg classifier (preset `thesis` or `adaptive`) and the detector on its scan_likely "
-             "(\"pre-processing + DR-SPAAM\", thesis 4.4); `template` = the classifier's LIKELY groups alone."
+             "template leg classifier (preset `thesis`, `adaptive` or `denoised`, docs/RESULTS.md `## Approach`) and "
+             "the detector on its scan_likely (\"pre-processing + DR-SPAAM\", thesis 4.4); `template_<preset>` = the "
+             "classifier's LIKELY groups alone; `dr_spaam+static` (real bag only) = DR-SPAAM with its confidences "
+             "scaled by (1 - share of the detection's points on static scene), the scene kept in the odom frame from "
+             "the bag's tf (perception/static_scene.py; a person standing still for 2 s becomes scene too, so it is "
+             "not used on the robot by default)."
              % (cmd.strip(), time.monotonic() - t_start, torch.__version__, time.strftime("%Y-%m-%d"),
                 ", ".join("`%s`" % os.path.relpath(m, package_path()) for m, _ in dets)), ""]
     if real_items is not None:
@@ -310,10 +322,59 @@ def full_report(argv: Sequence[str]) -> None:
     print("wrote %s (section %s) in %.0f s" % (args.results, SECTION, time.monotonic() - t_start))
 
 
+VARIANTS_SECTION = "## Detection: training variants"
+
+
+def variants_report(argv: Sequence[str]) -> None:
+    """``evaluate_detector --variants A.pt B.pt ...``: real-bag AP of checkpoints that were tried and not
+    shipped (their training command is read from the checkpoint), -> docs/RESULTS.md ``VARIANTS_SECTION``."""
+    ap = argparse.ArgumentParser(prog="evaluate_detector --variants")
+    ap.add_argument("--variants", nargs="+", required=True, help="checkpoints to compare")
+    ap.add_argument("--baseline", nargs="*", default=None, help="reference checkpoints (default models/*.pt)")
+    ap.add_argument("--results", default=RESULTS)
+    args = ap.parse_args(list(argv))
+    import torch
+
+    torch.set_num_threads(1)
+    if not os.path.isfile(data.real_path(data.EVAL_BAG)):
+        raise SystemExit("the evaluation bag is missing: %s" % data.real_path(data.EVAL_BAG))
+    t0 = time.monotonic()
+    items = data.read_evaluation()
+    unannotated = np.array([not metrics.bearing_mask(it.xy, data.EVAL_FOV_DEG).any() for it in items])
+    rows = []
+    for tag, paths in (("shipped", args.baseline or shipped_models()), ("variant", args.variants)):
+        for path in paths:
+            det = Detector(checkpoint=path)
+            p = evaluation.Pipeline("dr_spaam", det)
+            res = evaluation.evaluate_real_bag([p], items, data.EVAL_FOV_DEG)[p.name]
+            s = res.summary()
+            t = s["table"]
+            fp_empty = np.mean([int(np.sum(c >= 0.5)) for c, e in zip(res.confs, unannotated) if e])
+            cmd = str(det.meta.get("command", "?")).replace("|", "\\|")
+            rows.append("| %s | `%s` | %s | %s | %s | %s | %s | `%s` |" % (
+                tag, os.path.basename(path), _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2),
+                _fmt(t["recall"], 2), _fmt(float(fp_empty), 2), cmd))
+    lines = [VARIANTS_SECTION, "",
+             "Measured by `scripts/evaluate_detector %s` (%.0f s, %s). DR-SPAAM-only pipeline on "
+             "general_tracking_moving_1 (protocol of `## Detection`). Variants are checkpoints trained while trying to "
+             "close the sim-to-real gap and not shipped (none beat the shipped default); each row gives the exact "
+             "training command stored in the checkpoint (`--real-background`: the static background of the stationary "
+             "real recordings as negatives everywhere, `data.static_background`). `FP/scan empty`: detections with "
+             "confidence >= 0.5 per scan in the scans without any annotated person."
+             % (" ".join(shlex.quote(a) for a in argv), time.monotonic() - t0, time.strftime("%Y-%m-%d")), "",
+             "| kind | checkpoint | AP0.3 | AP0.5 | P@0.35 | R@0.35 | FP/scan empty | training command |",
+             "|---|---|---|---|---|---|---|---|"] + rows + [""]
+    old = open(args.results, encoding="utf-8").read() if os.path.isfile(args.results) else ""
+    atomic_write_text(args.results, replace_section(old, VARIANTS_SECTION, "\n".join(lines)))
+    print("\n".join(lines))
+
+
 def evaluate_main(argv: Optional[List[str]] = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and not argv[0].startswith("-"):
         evaluate_one(argv)
+    elif "--variants" in argv:
+        variants_report(argv)
     else:
         full_report(argv)
 
@@ -324,7 +385,7 @@ def detect_main(argv: Optional[List[str]] = None) -> None:
     ap.add_argument("bag")
     ap.add_argument("--scan-topic", required=True)
     ap.add_argument("--pipeline", default="hybrid", choices=PIPELINE_CHOICES)
-    ap.add_argument("--classifier", default="thesis", choices=("thesis", "adaptive"))
+    ap.add_argument("--classifier", default="thesis", choices=sorted(lc.PRESETS), help="leg classifier preset")
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--conf-thresh", type=float, default=0.0)
     ap.add_argument("--out", required=True)

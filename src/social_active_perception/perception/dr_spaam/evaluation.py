@@ -92,6 +92,53 @@ class Pipeline:
         return out
 
 
+class StaticScenePipeline:
+    """A pipeline whose detections are rescored by :class:`..static_scene.StaticScene`.
+
+    Needs the scan frame's pose in a fixed frame before every call (:meth:`set_pose`): on a bag,
+    from its ``/tf`` (:func:`.data.scan_poses`). Name: ``<inner name>+static``.
+    """
+
+    def __init__(self, inner: Pipeline, config: Any = None):
+        from social_active_perception.perception.static_scene import StaticScene
+
+        self.inner = inner
+        self.scene = StaticScene(config)
+        self.pose = np.zeros(3)
+        self.stamp = 0.0
+        self.ms_detector = inner.ms_detector
+        self.ms_classifier = inner.ms_classifier
+        self.ms_static: List[float] = []
+
+    @property
+    def name(self) -> str:
+        return self.inner.name + "+static"
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.scene.reset()
+
+    def set_pose(self, pose: Any, stamp: float) -> None:
+        self.pose = np.asarray(pose, dtype=np.float64).reshape(3)
+        self.stamp = float(stamp)
+
+    def __call__(self, ranges: np.ndarray, angles: np.ndarray, range_min: float, range_max: float
+                 ) -> Tuple[np.ndarray, np.ndarray]:
+        from social_active_perception.perception.static_scene import transform_points
+
+        xy, conf = self.inner(ranges, angles, range_min, range_max)
+        t0 = time.perf_counter()
+        r = np.asarray(ranges, dtype=np.float64)
+        a = np.asarray(angles, dtype=np.float64)
+        ok = np.isfinite(r) & (r > max(range_min, 1e-3)) & (r < range_max)
+        pts = transform_points(np.stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])), axis=1), self.pose)
+        ages = self.scene.update(pts, self.pose[:2], self.stamp)
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        conf = self.scene.rescore(transform_points(xy, self.pose), conf, pts, ages)
+        self.ms_static.append(1e3 * (time.perf_counter() - t0))
+        return xy, conf
+
+
 def apply_fov(xy: Any, conf: Any, fov_deg: Optional[Tuple[float, float]]) -> Tuple[np.ndarray, np.ndarray]:
     """Detections restricted to a bearing window (deg; None keeps all)."""
     p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
@@ -133,19 +180,25 @@ class Scored:
 
 
 # --------------------------------------------------------------------------- real bag
-def evaluate_real_bag(pipelines: Sequence[Pipeline], items: Sequence[Any],
-                      fov_deg: Optional[Tuple[float, float]] = None) -> Dict[str, Scored]:
+def evaluate_real_bag(pipelines: Sequence[Any], items: Sequence[Any],
+                      fov_deg: Optional[Tuple[float, float]] = None,
+                      poses: Optional[np.ndarray] = None) -> Dict[str, Scored]:
     """Run every pipeline over the labelled scans ``items`` (:class:`.data.LabelledScan`, in order).
 
     ``fov_deg``: restrict detections and ground truth to this bearing window (the benchmark's
-    -80..+12 deg for general_tracking_moving_1).
+    -80..+12 deg for general_tracking_moving_1). ``poses`` (T, 3): the scan frame's pose in a
+    fixed frame per item, given to pipelines that need it (:class:`StaticScenePipeline`).
     """
     out: Dict[str, Scored] = {}
     for p in pipelines:
+        if hasattr(p, "set_pose") and poses is None:
+            raise ValueError("pipeline %s needs the scan poses" % p.name)
         p.reset()
         sc = Scored()
-        for it in items:  # loop over scans
+        for k, it in enumerate(items):  # loop over scans
             s = it.scan
+            if hasattr(p, "set_pose"):
+                p.set_pose(poses[k], s.stamp)
             xy, conf = p(s.ranges, s.angles, s.range_min, s.range_max)
             xy, conf = apply_fov(xy, conf, fov_deg)
             g = np.asarray(it.xy, dtype=np.float64).reshape(-1, 2)

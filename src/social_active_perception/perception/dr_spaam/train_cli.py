@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from social_active_perception.io_utils import load_yaml
+from social_active_perception.perception import leg_classifier as lc
 
 from . import sim_scans, training
 from .data import training_bags
@@ -54,12 +55,17 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     ap.add_argument("--dropout", type=float, default=0.1)
     ap.add_argument("--focus-prob", type=float, default=0.8)
     ap.add_argument("--likely-prob", type=float, default=0.3, help="share of samples seen as scan_likely")
+    ap.add_argument("--likely-presets", default="thesis,adaptive",
+                    help="leg classifier presets drawn for the scan_likely samples (comma separated)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--random-worlds", type=int, default=40, help="procedural rooms in the sim data")
     ap.add_argument("--samples-per-world", type=int, default=60)
     ap.add_argument("--weights", default="sim=0.6,positive=0.25,negative=0.15",
                     help="sampling weights of the pools sim / positive / negative")
     ap.add_argument("--no-real", action="store_true", help="simulated data only")
+    ap.add_argument("--real-background", action="store_true",
+                    help="static background of the stationary real bags as negatives everywhere, and the "
+                         "unlabelled bag's background as pool 'background' (data.static_background)")
     ap.add_argument("--data-root", default=None, help="shared data root (default ../shared/data)")
     ap.add_argument("--max-minutes", type=float, default=None, help="stop early after this wall time")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (1: shared machine)")
@@ -77,7 +83,11 @@ def main(argv: Optional[List[str]] = None) -> None:
     cfg = training.TrainConfig(model=arch["model"], width=arch["width"], stride=arch["stride"],
                                dropout=args.dropout, seq_len=args.seq_len, steps=args.steps, batch=args.batch,
                                chunk=args.chunk, lr=args.lr, lr_end=args.lr_end, focus_prob=args.focus_prob,
-                               likely_prob=args.likely_prob, seed=args.seed)
+                               likely_prob=args.likely_prob, seed=args.seed,
+                               likely_presets=tuple(p.strip() for p in args.likely_presets.split(",") if p.strip()))
+    unknown = [p for p in cfg.likely_presets if p not in lc.PRESETS]
+    if unknown or not cfg.likely_presets:
+        raise SystemExit("--likely-presets: unknown %s (have %s)" % (unknown, sorted(lc.PRESETS)))
     t0 = time.monotonic()
     rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
     sim = sim_scans.generate_training_sim(rng, n_random_worlds=args.random_worlds,
@@ -89,10 +99,12 @@ def main(argv: Optional[List[str]] = None) -> None:
         bags = training_bags(args.data_root)
         if not bags["positive"] and not bags["negative"]:
             print("warning: no real training bags found; training on simulated data only", file=sys.stderr)
-        real = training.samples_from_real({"positive": bags["positive"], "negative": bags["negative"]},
-                                          seq_len=args.seq_len)
-        pools["positive"] = [s for s in real if "negative" not in s.source]
+        real = training.samples_from_real({"positive": bags["positive"], "negative": bags["negative"],
+                                           "unlabelled": bags["unlabelled"]},
+                                          seq_len=args.seq_len, background=args.real_background)
+        pools["positive"] = [s for s in real if "negative" not in s.source and "background" not in s.source]
         pools["negative"] = [s for s in real if "negative" in s.source]
+        pools["background"] = [s for s in real if "background" in s.source]
         real_info = {"positive_bags": [os.path.basename(p) for p in bags["positive"]],
                      "negative_bags": [os.path.basename(p) for p in bags["negative"]]}
     weights = {k: float(v) for k, v in (kv.split("=") for kv in args.weights.split(","))}
@@ -117,6 +129,8 @@ def main(argv: Optional[List[str]] = None) -> None:
             "sim_laser_layouts": sorted(sim_scans.LASER_LAYOUTS),
             "real_positive_samples": len(pools.get("positive", [])),
             "real_negative_samples": len(pools.get("negative", [])),
+            "real_background_samples": len(pools.get("background", [])),
+            "real_background": bool(args.real_background),
             "weights": weights,
             **real_info,
             "never_trained_on": "general_tracking_moving_1 (evaluation bag)",

@@ -16,8 +16,8 @@ scan. A training example is a contiguous *chunk* of ``chunk`` cutouts (centres e
 beams from a random offset; the chunk is placed over a person with probability ``focus_prob``),
 so that scans of every beam count / FoV batch together and DR-SPAAM's attention (a local window of
 cutouts) sees real neighbourhoods. Augmentation: left-right mirroring; with probability
-``likely_prob`` the scans are replaced by the leg classifier's ``scan_likely`` (presets ``thesis``
-or ``adaptive``), the input of the thesis' hybrid pipeline, with a relaxed support rule (a person
+``likely_prob`` the scans are replaced by the leg classifier's ``scan_likely`` (a preset drawn from
+``likely_presets``, default ``thesis`` / ``adaptive``), the input of the thesis' hybrid pipeline, with a relaxed support rule (a person
 is foreground with >= 2 likely beams instead of > 5 beams). Targets: :func:`.targets.point_targets`.
 
 Optimisation: Adam, learning rate decayed exponentially from ``lr`` to ``lr_end``, the published
@@ -49,7 +49,9 @@ class Sample:
     """``seq_len`` raw scans (T, N) of one scanner, oldest first, and the people of the last scan.
 
     ``window``: ``(bearing_min_deg, bearing_max_deg, max_range)`` outside which beams are ignored
-    (None: the whole scan is labelled).
+    (None: the whole scan is labelled). ``known_negative``: (N,) beams of the last scan that are
+    certainly not a person (static background of a stationary scanner,
+    :func:`.data.static_background`); they are negatives even outside ``window``.
     """
 
     ranges: np.ndarray
@@ -59,6 +61,7 @@ class Sample:
     people: np.ndarray
     window: Optional[Tuple[float, float, float]] = None
     source: str = ""
+    known_negative: Optional[np.ndarray] = None
 
 
 @dataclass
@@ -77,6 +80,7 @@ class TrainConfig:
     focus_prob: float = 0.6
     mirror_prob: float = 0.5
     likely_prob: float = 0.3
+    likely_presets: Tuple[str, ...] = ("thesis", "adaptive")
     seed: int = 0
     cutout: Dict[str, Any] = field(default_factory=lambda: PUBLISHED_CUTOUT.to_dict())
 
@@ -103,13 +107,29 @@ def _sequences(scans: Sequence[Any], seq_len: int) -> List[Tuple[np.ndarray, int
 
 POSITIVE_WINDOW = (-15.0, 15.0, 5.0)
 """Bearing window (deg) and range (m) labelled in the positive leg_tracker bags."""
+NOTHING_LABELLED = (0.0, 0.0, 0.0)
+"""Window of an unlabelled recording: only its ``known_negative`` beams are supervised."""
 
 
-def samples_from_real(bags: Dict[str, List[str]], seq_len: int = 1, every: int = 1) -> List[Sample]:
+def _background(scans: Sequence[Any], path: str) -> Optional[np.ndarray]:
+    from . import data
+
+    try:
+        return data.static_background(scans)
+    except ValueError:
+        return None
+
+
+def samples_from_real(bags: Dict[str, List[str]], seq_len: int = 1, every: int = 1,
+                      background: bool = False) -> List[Sample]:
     """Samples of the real training bags (:func:`.data.training_bags`): positives and negatives.
 
-    Positive bags: person centres from the legs, supervised only inside :data:`POSITIVE_WINDOW`.
-    Negative bag: each scanner's scans as sequences, no person. ``every``: keep every k-th sample.
+    Positive bags: person centres from the legs, supervised only inside :data:`POSITIVE_WINDOW`;
+    with ``background`` the static scene of these stationary recordings is a negative everywhere
+    (:func:`.data.static_background`), and the ``unlabelled`` bags (people walking by a
+    stationary scanner, no labels) add samples whose only targets are their static background
+    (source ``real:background...``). Negative bag: each scanner's scans as sequences, no person.
+    ``every``: keep every k-th sample.
     """
     from . import data
 
@@ -119,12 +139,27 @@ def samples_from_real(bags: Dict[str, List[str]], seq_len: int = 1, every: int =
             raise ValueError("the evaluation bag must never be used for training")
         labelled = data.read_positive(path)
         scans = [ls.scan for ls in labelled]
+        bg = _background(scans, path) if background else None
         for k, (stack, i) in enumerate(_sequences(scans, seq_len)):
             if k % every:
                 continue
             s = scans[i]
             out.append(Sample(stack, s.angles, s.range_min, s.range_max, data.legs_to_people(labelled[i].xy),
-                              POSITIVE_WINDOW, "real:" + path.rsplit("/", 1)[-1]))
+                              POSITIVE_WINDOW, "real:" + path.rsplit("/", 1)[-1],
+                              None if bg is None else bg[i]))
+    for path in bags.get("unlabelled", []) if background else []:
+        if "general_tracking" in path:
+            raise ValueError("the evaluation bag must never be used for training")
+        scans = data.read_scans(path, data.UNLABELLED_SCAN_TOPIC)
+        bg = _background(scans, path)
+        if bg is None:
+            continue
+        for k, (stack, i) in enumerate(_sequences(scans, seq_len)):
+            if k % every:
+                continue
+            s = scans[i]
+            out.append(Sample(stack, s.angles, s.range_min, s.range_max, np.zeros((0, 2)), NOTHING_LABELLED,
+                              "real:background:" + path.rsplit("/", 1)[-1], bg[i]))
     for path in bags.get("negative", []):
         for topic in data.NEGATIVE_SCAN_TOPICS:
             scans = [ls.scan for ls in data.read_negative(path, [topic])]
@@ -154,6 +189,7 @@ def make_example(
     focus_prob: float = 0.6,
     mirror_prob: float = 0.5,
     likely_prob: float = 0.0,
+    likely_presets: Sequence[str] = ("thesis", "adaptive"),
 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One training example: ``(cutouts (chunk, T, P) f32, target_cls (chunk,) i64, target_reg (chunk, 2) f32)``.
 
@@ -164,15 +200,21 @@ def make_example(
         seq = seq[None]
     angles = np.asarray(sample.angles, dtype=np.float64)
     people = np.asarray(sample.people, dtype=np.float64).reshape(-1, 2)
+    known_neg = None if sample.known_negative is None else np.asarray(sample.known_negative, dtype=bool)
     min_close = MIN_CLOSE_POINTS
     if likely_prob > 0 and rng.random() < likely_prob:
-        params = lc.PRESETS["thesis" if rng.random() < 0.5 else "adaptive"]
+        if tuple(likely_presets) == ("thesis", "adaptive"):  # the draw the shipped checkpoints were trained with
+            params = lc.PRESETS["thesis" if rng.random() < 0.5 else "adaptive"]
+        else:
+            params = lc.PRESETS[likely_presets[int(rng.integers(len(likely_presets)))]]
         seq = np.stack([likely_ranges(s, angles, sample.range_min, sample.range_max, params) for s in seq])
         min_close = 1
     if mirror_prob > 0 and rng.random() < mirror_prob:
         seq = seq[:, ::-1]
         angles = -angles[::-1]
         people = people * np.array([1.0, -1.0])
+        if known_neg is not None:
+            known_neg = known_neg[::-1]
     n = seq.shape[1]
     valid_last = valid_mask(seq[-1], sample.range_min, sample.range_max)
     clean = np.stack([sanitize_ranges(s, sample.range_min, sample.range_max, fill=cutout.padding) for s in seq])
@@ -202,6 +244,8 @@ def make_example(
         bear = np.degrees(angles[centres])
         inside = (bear >= bmin) & (bear <= bmax) & (clean[-1][centres] <= rmax)
         cls[~inside] = IGNORE
+    if known_neg is not None:
+        cls[(cls == IGNORE) & known_neg[centres]] = 0
     if centres.size < chunk:
         pad = chunk - centres.size
         x = np.concatenate([x, np.ones((pad,) + x.shape[1:], dtype=np.float32)], axis=0)
@@ -213,8 +257,8 @@ def make_example(
 def make_batch(samples: Sequence[Sample], rng: np.random.Generator, cfg: TrainConfig) -> Tuple[torch.Tensor, ...]:
     """Stacked examples: x (B, chunk, T, P), cls (B, chunk), reg (B, chunk, 2)."""
     cut = CutoutConfig.from_dict(cfg.cutout)
-    exs = [make_example(s, rng, cfg.stride, cfg.chunk, cut, cfg.focus_prob, cfg.mirror_prob, cfg.likely_prob)
-           for s in samples]
+    exs = [make_example(s, rng, cfg.stride, cfg.chunk, cut, cfg.focus_prob, cfg.mirror_prob, cfg.likely_prob,
+                        tuple(cfg.likely_presets)) for s in samples]
     x = torch.from_numpy(np.stack([e[0] for e in exs]))
     c = torch.from_numpy(np.stack([e[1] for e in exs]))
     r = torch.from_numpy(np.stack([e[2] for e in exs]))
@@ -324,4 +368,6 @@ def train(
 
 
 def config_dict(cfg: TrainConfig) -> Dict[str, Any]:
-    return asdict(cfg)
+    out = asdict(cfg)
+    out["likely_presets"] = list(cfg.likely_presets)
+    return out
