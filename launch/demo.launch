@@ -5,7 +5,7 @@
      (its /scan remapped to scan_raw) through the perception part only. -->
 <launch>
   <arg name="source" default="sim" doc="sim | bag"/>
-  <arg name="world" default="lab_double_occlusion" doc="simulator world"/>
+  <arg name="world" default="lab_group_vs_single" doc="simulator world"/>
   <arg name="seed" default="0"/>
   <arg name="speedup" default="1.0" doc="real-time factor (RViz is recorded in real time)"/>
   <arg name="scenario" default="DANGER" doc="DANGER | DISCOVER"/>

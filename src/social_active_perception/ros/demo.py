@@ -1,10 +1,21 @@
 """`make demo`: the simulated active-perception run, recorded headlessly.
 
 Starts a real roscore on a free port and ``launch/demo.launch`` (stage_sim_node in a lab world of
-thesis 6.2 (default: double occlusion), nav_server_node, leg classifier + DR-SPAAM, the deterministic policy), records RViz
-under Xvfb (MP4 + PNG snapshots), a ROS 1 bag of the run, and the policy's JSON-lines log; when the
-policy has taken its actions it scores the run against the simulator's ground truth (people found,
-accuracy Eq 6.1, false people, actions, time) and plots it. Outputs in ``runs/<timestamp>/``.
+thesis 6.2 (default: group vs single target), nav_server_node, leg classifier (preset ``approach``) +
+DR-SPAAM, the deterministic policy), records RViz under Xvfb (MP4 + PNG snapshots), a ROS 1 bag of
+the run, and the policy's JSON-lines log; when the policy has taken its actions it scores the run
+against the simulator's ground truth (people found, accuracy Eq 6.1, false people, actions, time)
+and plots it. Outputs in ``runs/<timestamp>/``.
+
+After the run (offline) it shows and measures thesis 6.3 (issue 7: points turn from UNDEFINED to
+LIKELY as the robot approaches people):
+
+- ``rviz_frames.png``: ``--strip-frames`` (default 4) frames evenly spaced over ``rviz.mp4``, top
+  to bottom, each labelled with its video time (``recorder.make_frame_strip``);
+- the approach table from ``demo.bag`` (``evaluation/demo_approach.py``): LIKELY / UNDEFINED points
+  within 0.3 m of each ground-truth person per laser-person distance band, the LIKELY share per
+  band, per person and overall, in ``summary.json`` (``approach``), printed, and plotted in
+  ``approach.png``.
 
 ``--source bag`` keeps the first demo: a real LiDAR recording
 (``../shared/data/real/leg_tracker_training/demo_stationary_simple_environment.bag``, training
@@ -197,10 +208,29 @@ def plot_run(score: Dict[str, Any], path: str) -> Optional[str]:
     return path
 
 
+def frame_strip(video: str, path: str, frames: int = 4, snapshot: Optional[str] = None) -> Dict[str, Any]:
+    """``rviz_frames.png``: ``frames`` frames evenly spaced over the video, with their times; cropped
+    to the map as it appears in ``snapshot`` (a PNG of the same screen) when it is found there,
+    else the whole screen scaled to 800 px wide."""
+    from social_active_perception.ros.recorder import content_box, make_frame_strip, read_image_rgb
+
+    crop = content_box(read_image_rgb(snapshot)) if snapshot and os.path.isfile(snapshot) else None
+    return make_frame_strip(video, path, frames=frames, width=None if crop else 800, crop=crop)
+
+
+def approach(bag: str, plot_path: str) -> Dict[str, Any]:
+    """The approach table of the run's bag (LIKELY share per distance band), plotted to ``plot_path``."""
+    from social_active_perception.evaluation.demo_approach import bag_approach_table, plot_approach
+
+    table = bag_approach_table(bag)
+    table["plot"] = plot_approach(table, plot_path)
+    return table
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--source", choices=["sim", "bag"], default="sim", help="sim: the full run; bag: perception on a real bag")
-    ap.add_argument("--world", default="lab_double_occlusion", help="simulator world (default: thesis 6.2 (6), double occlusion)")
+    ap.add_argument("--world", default="lab_group_vs_single", help="simulator world (default: thesis 6.2 group vs single target, where the UNDEFINED -> LIKELY change on approach shows)")
     ap.add_argument("--scenario", default="DANGER", choices=["DANGER", "DISCOVER"])
     ap.add_argument("--actions", type=int, default=5, help="policy actions before the run ends (default 5)")
     ap.add_argument("--seed", type=int, default=0)
@@ -211,11 +241,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--hybrid", action="store_true",
                     help="detector on scan_likely (the thesis' hybrid) instead of the raw scan")
     ap.add_argument("--no-record", action="store_true", help="no RViz video")
+    ap.add_argument("--strip-frames", type=int, default=4, help="frames of the video in rviz_frames.png (default 4)")
     ap.add_argument("--rate", type=float, default=4.0, help="bag playback speed factor (--source bag)")
     ap.add_argument("--duration", type=float, default=None,
                     help="max wall-clock seconds (default: 240 for sim, 60 for the bag)")
     ap.add_argument("--out", default=None, help="output folder (default runs/<timestamp>)")
     args = ap.parse_args(argv)
+    if args.strip_frames < 1:
+        ap.error("--strip-frames must be >= 1")
 
     out = os.path.abspath(args.out or os.path.join(PACKAGE_ROOT, "runs", time.strftime("%Y%m%d-%H%M%S")))
     os.makedirs(out, exist_ok=True)
@@ -310,13 +343,33 @@ def main(argv: Optional[List[str]] = None) -> int:
             plot = plot_run(summary["run"], os.path.join(out, "run_summary.png"))
             if plot:
                 outputs["plot"] = plot
+        if recorder is not None and os.path.isfile(outputs["video"]):
+            try:
+                strip = frame_strip(outputs["video"], os.path.join(out, "rviz_frames.png"), args.strip_frames,
+                                    recorder.snapshots[-1] if recorder.snapshots else None)
+                summary["frame_strip"] = strip
+                outputs["frame_strip"] = strip["path"]
+            except Exception as e:  # the run is recorded; say what is missing
+                status = status if status != "ok" else "error: frame strip: %s: %s" % (type(e).__name__, e)
+        if os.path.isfile(outputs["bag"]):
+            try:
+                summary["approach"] = approach(outputs["bag"], os.path.join(out, "approach.png"))
+                outputs["approach_plot"] = summary["approach"]["plot"]
+            except Exception as e:
+                status = status if status != "ok" else "error: approach table: %s: %s" % (type(e).__name__, e)
     summary.update(status=status, source=args.source, world=args.world, scenario=args.scenario,
                    classifier_preset=args.preset, wall_time_s=round(time.time() - t0, 1), outputs=outputs)
     atomic_write_json(os.path.join(out, "summary.json"), summary)
-    shown = {k: v for k, v in summary.items() if k != "run"}
+    shown = {k: v for k, v in summary.items() if k not in ("run", "approach")}
     if "run" in summary:
         shown["run"] = {k: v for k, v in summary["run"].items() if k != "steps"}
+    if "approach" in summary:
+        shown["approach"] = {"trend": summary["approach"]["trend"], "scans": summary["approach"]["scans"]}
     print("[demo] summary:\n" + json.dumps(shown, indent=2, sort_keys=True))
+    if "approach" in summary:
+        from social_active_perception.evaluation.demo_approach import format_table
+
+        print("[demo] " + format_table(summary["approach"]))
     if status != "ok":
         print("[demo] FAILED: %s" % status, file=sys.stderr)
         return 1
@@ -328,7 +381,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print("[demo] FAILED: the policy took no action", file=sys.stderr)
         return 1
     print("[demo] done in %.0f s; outputs in %s" % (summary["wall_time_s"], out))
-    for k in ("video", "bag", "policy_log", "plot"):
+    for k in ("video", "frame_strip", "bag", "policy_log", "plot", "approach_plot"):
         if k in outputs:
-            print("  %-10s %s" % (k, outputs[k]))
+            print("  %-13s %s" % (k, outputs[k]))
     return 0

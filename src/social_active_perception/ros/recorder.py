@@ -21,7 +21,8 @@ RViz has no display that draws a circle around a frame without a topic.
 
 This module does not import rospy: only subprocesses, plus ``rosgraph`` to check the master.
 Pure helpers (display choice, command lines, image checks) are unit-tested in
-``test/unit/test_recorder.py``.
+``test/unit/test_recorder.py``; the frame strip of a finished video (:func:`make_frame_strip`, used
+by ``make demo`` for ``rviz_frames.png``) in ``test/unit/test_recorder_frame_strip.py``.
 """
 from __future__ import annotations
 
@@ -48,6 +49,9 @@ DEFAULT_FPS = 10.0
 FOOTPRINT_TOPIC = "footprint_marker"
 FOOTPRINT_RADIUS = 0.275
 """m, TIAGo base (PMB-2) footprint radius (config/sim.yaml robot/footprint_radius)."""
+MAP_FREE_RGB = (104, 104, 110)
+"""Colour of the map's free cells in ``rviz/active_perception.rviz`` (measured on the demo's PNG
+snapshots): :func:`content_box` crops the frame strip to the map with it."""
 X11_SOCKET_DIR = "/tmp/.X11-unix"
 X_LOCK_DIR = "/tmp"
 
@@ -172,6 +176,87 @@ def ffmpeg_snapshot_command(
     ]
 
 
+def frame_strip_times(duration: float, frames: int = 4) -> List[float]:
+    """Video times (s) of the frames :func:`ffmpeg_frame_strip_command` picks: the middle of each of
+    ``frames`` equal parts of ``duration`` (within one video frame: ffmpeg's ``fps=N/duration``
+    keeps, for output slot k, the last input frame nearest to ``k * duration / N``)."""
+    if not (duration > 0 and math.isfinite(duration)):
+        raise ValueError("duration must be a finite number > 0, got %r" % (duration,))
+    if int(frames) < 1:
+        raise ValueError("frames must be >= 1, got %r" % (frames,))
+    step = float(duration) / int(frames)
+    return [round((k + 0.5) * step, 3) for k in range(int(frames))]
+
+
+def content_box(
+    image: np.ndarray, rgb: Sequence[int] = MAP_FREE_RGB, tolerance: int = 6, min_share: float = 0.3, margin: int = 12
+) -> Optional[Tuple[int, int, int, int]]:
+    """``(x, y, w, h)`` (px, w and h even) of the region where colour ``rgb`` fills the image: the
+    columns and rows holding at least ``min_share`` of the best column's / row's pixels of that
+    colour (stray anti-aliased pixels elsewhere do not count), grown by ``margin`` and clipped to
+    the image. None when the colour is absent."""
+    img = np.asarray(image)
+    m = np.max(np.abs(img[..., :3].astype(np.int16) - np.asarray(rgb, dtype=np.int16)), axis=-1) <= tolerance
+    cols, rows = m.sum(axis=0), m.sum(axis=1)
+    if cols.max(initial=0) == 0:
+        return None
+    xs = np.nonzero(cols >= min_share * cols.max())[0]
+    ys = np.nonzero(rows >= min_share * rows.max())[0]
+    h_img, w_img = m.shape
+    x0, x1 = max(0, int(xs[0]) - margin), min(w_img, int(xs[-1]) + 1 + margin)
+    y0, y1 = max(0, int(ys[0]) - margin), min(h_img, int(ys[-1]) + 1 + margin)
+    w, h = (x1 - x0) // 2 * 2, (y1 - y0) // 2 * 2
+    if w <= 0 or h <= 0:
+        return None
+    return x0, y0, w, h
+
+
+def ffmpeg_frame_strip_command(
+    video: str,
+    out_path: str,
+    duration: float,
+    frames: int = 4,
+    width: Optional[int] = 800,
+    fontsize: int = 36,
+    crop: Optional[Tuple[int, int, int, int]] = None,
+    ffmpeg: str = "ffmpeg",
+) -> List[str]:
+    """One PNG of ``frames`` frames evenly spaced over ``video`` (``duration`` s, from ffprobe), tiled
+    top to bottom, each labelled with its video time (``t = HH:MM:SS.mmm``, drawn before the frames
+    are picked, so it is the frame's own time; times: :func:`frame_strip_times`).
+
+    Filters: ``crop=w:h:x:y`` (only with ``crop`` = (x, y, w, h) px, e.g. :func:`content_box`),
+    ``drawtext`` (the time, top left on a dark box), ``fps=N/duration`` (one frame per part),
+    ``scale=width:-2`` (omitted when ``width`` is None), ``tile=1xN``; ``-frames:v 1`` keeps the
+    first tile.
+    """
+    n = int(frames)
+    if n < 1:
+        raise ValueError("frames must be >= 1, got %r" % (frames,))
+    if not (duration > 0 and math.isfinite(duration)):
+        raise ValueError("duration must be a finite number > 0, got %r" % (duration,))
+    if width is not None and (int(width) <= 0 or int(width) % 2):
+        raise ValueError("width must be positive and even, got %r" % (width,))
+    filters = []
+    if crop is not None:
+        x, y, w, h = (int(v) for v in crop)
+        if w <= 0 or h <= 0 or x < 0 or y < 0:
+            raise ValueError("crop must be (x >= 0, y >= 0, w > 0, h > 0), got %r" % (crop,))
+        filters.append("crop=%d:%d:%d:%d" % (w, h, x, y))
+    filters += [
+        "drawtext=text='t = %%{pts\\:hms}':x=12:y=12:fontsize=%d:fontcolor=white:box=1:boxcolor=black@0.6:boxborderw=8"
+        % int(fontsize),
+        "fps=%d/%s" % (n, "%.6g" % float(duration)),
+    ]
+    if width is not None:
+        filters.append("scale=%d:-2" % int(width))
+    filters.append("tile=1x%d" % n)
+    return [
+        ffmpeg, "-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-i", video,
+        "-vf", ",".join(filters), "-frames:v", "1", "-update", "1", out_path,
+    ]
+
+
 def footprint_marker_yaml(radius: float = FOOTPRINT_RADIUS, frame: str = "base_footprint") -> str:
     """visualization_msgs/Marker (YAML for ``rostopic pub``): a flat translucent disc of ``radius``.
 
@@ -288,6 +373,31 @@ def probe_video(path: str, ffprobe: str = "ffprobe") -> Dict[str, Any]:
     if out.returncode != 0:
         raise RecorderError("ffprobe %s failed: %s" % (path, out.stderr.strip()))
     return parse_ffprobe(out.stdout)
+
+
+def make_frame_strip(video: str, out_path: str, frames: int = 4, width: Optional[int] = 800, fontsize: int = 36,
+                     crop: Optional[Tuple[int, int, int, int]] = None, ffmpeg: str = "ffmpeg",
+                     ffprobe: str = "ffprobe") -> Dict[str, Any]:
+    """Write the frame strip of ``video`` (:func:`ffmpeg_frame_strip_command`) to ``out_path``
+    (atomically: a temporary PNG beside it, then renamed). Returns ``{"path", "video_duration",
+    "times", "crop"}`` (times in s of video)."""
+    exe = require_program(ffmpeg, "ffmpeg")
+    duration = probe_video(video, ffprobe)["duration"]
+    if duration <= 0:
+        raise RecorderError("%s has no duration (empty video?)" % video)
+    out_dir = os.path.dirname(os.path.abspath(out_path))
+    tmp = os.path.join(out_dir, ".tmp-frame-strip-%d.png" % os.getpid())
+    try:
+        out = subprocess.run(ffmpeg_frame_strip_command(video, tmp, duration, frames, width, fontsize, crop, ffmpeg=exe),
+                             stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300)
+        if out.returncode != 0 or not os.path.isfile(tmp) or os.path.getsize(tmp) == 0:
+            raise RecorderError("frame strip of %s failed: %s" % (video, out.stderr.strip()))
+        os.replace(tmp, out_path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return {"path": out_path, "video_duration": round(float(duration), 3), "times": frame_strip_times(duration, frames),
+            "crop": None if crop is None else [int(v) for v in crop]}
 
 
 def read_image_rgb(path: str, ffmpeg: str = "ffmpeg") -> np.ndarray:
