@@ -17,6 +17,11 @@ presets:
     approach_distance: 3.6
     scan_distance: 1.0
     feasible_goals: true
+  social_confirm:             # social + DANGER approaches unconfirmed people first (people_first)
+    approach_distance: 3.6
+    scan_distance: 1.0
+    feasible_goals: true
+    people_first: true
 
 # DANGER (find people in the least time) or DISCOVER (find as many as possible), 5.6.1.
 scenario: DISCOVER
@@ -75,5 +80,31 @@ ring_step: 0.5                      # rings at approach_distance + k * ring_step
 n_rings: 4                          # ... for k = 0..n_rings-1
 scan_samples: 32                    # random scanning candidates tried
 
+# Beyond the thesis: in the listed scenarios, a detected person that the tracked rule
+# (confirmation below) has not confirmed yet is approached first, most confident first, instead of the
+# Eq 5.18 argmax (thesis 6.2: DANGER expects "a more direct movement towards people detected,
+# before moving around the environment"). Off in the thesis presets; on in social_confirm.
+people_first: false                 # set by the preset
+people_first_scenarios: DANGER      # comma-separated scenarios it applies to
+people_approach_distance: 1.5       # m, goal ring around the person (>= personal space 1.2 m)
+people_first_attempts: 2            # approaches per person before it is left to the thesis choice
+people_first_min_confidence: 0.7    # only detections this confident now (= confirmation median) are approached
+people_view_change: 0.785398163397  # rad (45 deg): preferred change of viewing direction for the approach
+
 # Seed of the numpy Generator used for SCANNING (when no Generator is passed).
 seed: 0
+
+# When a detected person counts as confirmed (policy/confirmation.py; read by run_experiments,
+# which scores every run with the thesis rule "any" and with the "tracked" rule below).
+confirmation:
+  rule: tracked               # any = thesis (Alg 13 / Eq 6.2: one detection >= 0.35) | tracked
+  gate: 0.35                  # m, a window's person joins a track this close (one-to-one, Hungarian)
+  max_speed: 0.0              # m/s, the gate grows by this x the time since the track was seen
+  min_snapshots: 2            # perception windows the track was detected in
+  min_baseline: 0.5           # m, spread of the robot positions of those detections (other viewpoints)
+  min_median_confidence: 0.7  # median detection confidence of the track
+  min_hit_ratio: 0.5          # detected in this share of the windows it was in the field of view
+  half_fov: 1.80437970161     # rad, laser half field of view (Listing 5.1) for the hit ratio
+  view_range: 8.0             # m, farther positions do not count as in view
+  laser_x: 0.202              # m, laser ahead of base_footprint
+  position: mean              # a track's position: mean of its detections | last (walking people)

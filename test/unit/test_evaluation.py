@@ -89,3 +89,138 @@ def test_results_resume_and_section_replace(tmp_path):
     experiments.replace_section(str(md), "## Experiments (thesis chapter 6)", "## Experiments (thesis chapter 6)\n\nnew")
     text = md.read_text()
     assert "keep me" in text and "new" in text and "old" not in text and "## Other" in text
+
+
+# ---------------------------------------------------------------------------- detection definitions
+def _rec(k, robot, people, conf, truth, ids=None):
+    people = np.asarray(people, dtype=float).reshape(-1, 2)
+    truth = np.asarray(truth, dtype=float).reshape(-1, 2)
+    return {"action_index": k, "sim_time": float(k), "robot": list(robot), "people": people.tolist(),
+            "conf": list(conf), "support": [10] * len(people), "n_scans": 10, "truth": truth.tolist(),
+            "truth_ids": list(ids if ids is not None else range(len(truth)))}
+
+
+def test_scorer_matches_one_to_one_so_one_detection_finds_one_person():
+    from social_active_perception.evaluation.episode import score_snapshots
+    from social_active_perception.policy.confirmation import THESIS
+
+    # two people 0.4 m apart, one detection between them: one person found, not two
+    s = score_snapshots([_rec(0, [0, 0, 0], [[3.0, 0.2]], [0.9], [[3.0, 0.0], [3.0, 0.4]])], THESIS)
+    assert len(s.found) == 1 and s.false_people == 0
+    # two detections on one person: one person found, the other detection is a false positive
+    s = score_snapshots([_rec(0, [0, 0, 0], [[3.0, 0.0], [3.1, 0.1]], [0.9, 0.8], [[3.0, 0.05]])], THESIS)
+    assert len(s.found) == 1 and s.false_detections == 1 and s.false_people == 1
+
+
+def test_false_people_are_counted_among_confirmed_detections_only():
+    from social_active_perception.evaluation.episode import score_snapshots
+    from social_active_perception.policy.confirmation import THESIS, ConfirmationConfig
+
+    tracked = ConfirmationConfig(rule="tracked")
+    # a cone misfires once (0.6) and then never again while the robot moves: a false person for the
+    # thesis rule, none for the tracked rule
+    recs = [_rec(0, [0, 0, 0], [[2.0, 1.0]], [0.6], []), _rec(1, [1, 0, 0], [], [], []),
+            _rec(2, [1.5, 0, 0], [], [], [])]
+    assert score_snapshots(recs, THESIS).false_people == 1
+    assert score_snapshots(recs, tracked).false_people == 0
+    # one that stays confident from every viewpoint is a false person under both rules
+    recs = [_rec(k, [0.6 * k, 0, 0], [[4.0, 1.0]], [0.9], []) for k in range(3)]
+    assert score_snapshots(recs, tracked).false_people == 1
+
+
+def test_first_detection_vs_first_confirmation():
+    from social_active_perception.evaluation.episode import score_snapshots
+    from social_active_perception.policy.confirmation import THESIS, ConfirmationConfig
+
+    # seen from the start pose (action 0), confirmed after the first action moved the robot 1 m
+    recs = [_rec(0, [0, 0, 0], [[3.0, 0.0]], [0.8], [[3.0, 0.0]], [7]),
+            _rec(1, [1, 0, 0], [[3.0, 0.0]], [0.85], [[3.0, 0.0]], [7])]
+    thesis = score_snapshots(recs, THESIS)
+    tracked = score_snapshots(recs, ConfirmationConfig(rule="tracked"))
+    assert thesis.found == {7: 0} and tracked.found == {7: 1}
+    result = {"first_found_action": {"7": 0}, "first_confirmed_action": {"7": 1}}
+    assert metrics.actions_to_first(result) == 0.0
+    assert metrics.actions_to_first(result, "tracked") == 1.0
+    with pytest.raises(ValueError):
+        metrics.actions_to_first(result, "sometimes")
+
+
+def test_nearest_object_kinds():
+    from social_active_perception.evaluation.episode import nearest_object_kinds
+    from social_active_perception.sim.world import load_world
+
+    w = load_world("lab_only_obstacles")
+    cone = next(o for o in w.obstacles if o.kind == "cone")
+    desk = next(o for o in w.obstacles if o.kind == "small_desk")
+    places = [cone.center + [cone.radius + 0.1, 0.0], desk.center, [0.5, 0.5]]
+    assert nearest_object_kinds(w, places) == {"cone": 1, "small_desk": 1, "other": 1}
+
+
+def test_episode_scores_both_rules_and_stop_rule():
+    cfg = EpisodeConfig(world="lab_occlusion_target", scenario="DANGER", seed=0, max_actions=3, max_time=60.0,
+                        stop_rule="tracked")
+    r = run_episode(cfg, PerceptionPipeline(lc.PRESETS["adaptive"]), _policy("DANGER"), record_snapshots=True)
+    assert len(r.snapshots) == r.actions + 1
+    assert set(r.confirmed_found_ids) <= set(r.found_ids)  # confirmed implies detected
+    for pid, k in r.first_confirmed_action.items():
+        assert k >= max(1, r.first_found_action[pid])  # confirming needs a move
+    with pytest.raises(ValueError):
+        EpisodeConfig(world="lab_queue", stop_rule="never")
+
+
+def _result(suite, world, scenario, policy, seed, n, found, first, conf_found, conf_first, fp, cfp):
+    return {"suite": suite, "world": world, "scenario": scenario, "policy": policy, "seed": seed,
+            "n_true_people": n, "found_ids": found, "first_found_action": first, "false_people": fp,
+            "confirmed_found_ids": conf_found, "first_confirmed_action": conf_first, "confirmed_false_people": cfp,
+            "false_people_objects": {"cone": fp} if fp else {}, "confirmed_false_people_objects": {},
+            "actions": 3, "sim_time": 10.0, "wall_time": 1.0, "distance": 2.0, "collisions": 0,
+            "distance_confidence": []}
+
+
+def test_summary_and_goal_checks():
+    recs = []
+    for seed in range(2):
+        recs.append(_result("lab_tracked", "lab_queue", "DANGER", "deterministic", seed, 1, [0], {"0": 0},
+                            [0], {"0": 1}, 0, 0))
+        recs.append(_result("lab_tracked", "lab_queue", "DISCOVER", "deterministic", seed, 1, [0], {"0": 0},
+                            [0], {"0": 3}, 0, 0))
+        recs.append(_result("lab_tracked", "lab_only_obstacles", "DANGER", "deterministic", seed, 0, [], {},
+                            [], {}, 2, 0))
+        recs.append(_result("airport", "airport_terminal", "DANGER", "deterministic", seed, 10, list(range(8)), {},
+                            list(range(5)), {}, 9, 1))
+        recs.append(_result("airport", "airport_terminal", "-", "nearest", seed, 10, list(range(9)), {},
+                            list(range(4)), {}, 9, 1))
+    s = experiments.summarize(recs)
+    fd = s["first_detection"]["lab_tracked"]["deterministic"]
+    assert fd["DANGER"]["mean"] == 1.0 and fd["DISCOVER"]["mean"] == 3.0
+    checks = {g: ok for g, _, ok in experiments.goal_checks(s)}
+    assert checks["lab: DANGER reaches its first detection in fewer actions than DISCOVER "
+                  "(suite `lab_tracked`, tracked rule, deterministic)"] is True
+    assert checks["lab: zero false people in lab_only_obstacles (suite `lab_tracked`, tracked rule, deterministic)"]
+    air = s["configs"]["airport/airport_terminal/DANGER/deterministic"]
+    assert air["any"]["fraction_found"]["mean"] == 0.8 and air["tracked"]["fraction_found"]["mean"] == 0.5
+    assert checks["airport: fraction of people found higher than every baseline (any rule, deterministic DANGER)"] \
+        is False  # 0.8 < nearest 0.9
+    assert checks["airport: fraction of people confirmed higher than every baseline "
+                  "(tracked rule, deterministic DANGER)"] is True  # 0.5 > 0.4
+    md = experiments.results_markdown(s, "run_experiments --x", {
+        "detection": "template", "checkpoint": None, "classifier": "adaptive", "policy_preset": "social",
+        "conf_thresh": 0.35, "max_actions": 15, "airport_budget": 120.0,
+        "confirmation": experiments.load_confirmation_config().to_dict()}, [])
+    assert "| **no** |" in md and "tracked rule" in md and "How to read these numbers:" in md
+
+
+def test_make_policy_presets_and_same_action_count():
+    a = experiments.make_policy("deterministic@social_confirm", "DANGER", 0, {"policy_preset": "social"})
+    b = experiments.make_policy("deterministic", "DANGER", 0, {"policy_preset": "social"})
+    assert a.name == "deterministic@social_confirm" and a.policy.config.people_first_active
+    assert b.name == "deterministic" and not b.policy.config.people_first
+    assert a.policy.confirmation == experiments.load_confirmation_config()
+    recs = []
+    for seed, (danger, discover) in enumerate([(["GO_LIKELY*"], ["GO_UNDEFINED"]), (["SCANNING"], ["SCANNING"])]):
+        for sc, acts in (("DANGER", danger), ("DISCOVER", discover)):
+            r = _result("lab", "lab_queue", sc, "deterministic", seed, 1, [0], {"0": 0}, [], {}, 0, 0)
+            r["action_names"] = acts
+            recs.append(r)
+    sa = experiments.summarize(recs)["same_actions"]["lab"]["deterministic"]
+    assert sa == {"pairs": 2, "identical": 1, "first_identical": 1}

@@ -33,6 +33,7 @@ from social_active_perception.navigation.follower import (
 from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
 from social_active_perception.perception import leg_classifier as lc
 from social_active_perception.perception.window import PerceptionWindow, Snapshot, ranges_to_points
+from social_active_perception.policy.confirmation import RULES, THESIS, ConfirmationConfig, PersonTracker
 from social_active_perception.sim.simulator import Simulator
 
 DETECTION_MODES = ("template", "drspaam")
@@ -102,8 +103,14 @@ class DeterministicAdapter(PolicyAdapter):
 
     name = "deterministic"
 
-    def __init__(self, policy) -> None:
+    def __init__(self, policy, name: Optional[str] = None) -> None:
         self.policy = policy
+        self.name = name or DeterministicAdapter.name
+        self._time: Optional[float] = None
+
+    def set_time(self, t: float) -> None:
+        """Sim time of the next decision (the person tracker's clock)."""
+        self._time = float(t)
 
     def reset(self) -> None:
         self.policy.reset()
@@ -112,7 +119,8 @@ class DeterministicAdapter(PolicyAdapter):
         self.policy.set_map(grid)
 
     def decide(self, robot_pose, snap: Snapshot):
-        d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people)
+        d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people, snap.people_confidence,
+                               self._time)
         info = {"action": d.action.name, "weighted": [float(v) for v in d.weighted],
                 "utilities": [float(v) for v in d.max_utilities], "target_cluster": d.target_cluster,
                 "fallback": d.fallback}
@@ -206,6 +214,91 @@ def match_to_truth(det_xy: np.ndarray, truth_xy: np.ndarray, radius: float):
     return rows[ok].astype(np.int64), cols[ok].astype(np.int64), unmatched
 
 
+class RunScorer:
+    """Scores the snapshots of one run under one confirmation rule (:class:`PersonTracker`).
+
+    Per snapshot, only the people the rule confirms are matched to the ground truth one to one
+    (Hungarian, :func:`match_to_truth`, within ``match_radius``). ``found`` maps a person id to
+    the action index of its first match (0 = before the first action); unmatched confirmed
+    detections are false positives and their distinct places (merged within ``match_radius``,
+    ``map``) the run's false people. ``distance_confidence`` collects (robot-person distance,
+    confidence) of the matches (thesis 6.4.8).
+    """
+
+    def __init__(self, confirmation: ConfirmationConfig, match_radius: float) -> None:
+        self.tracker = PersonTracker(confirmation)
+        self.match_radius = float(match_radius)
+        self.found: Dict[int, int] = {}
+        self.fp_places: List[np.ndarray] = []
+        self.false_detections = 0
+        self.distance_confidence: List[List[float]] = []
+
+    @property
+    def false_people(self) -> int:
+        return len(self.fp_places)
+
+    def add(self, rec: Dict[str, Any]) -> np.ndarray:
+        """Score one :func:`snapshot_record`; returns which of its people are confirmed."""
+        people = np.asarray(rec["people"], dtype=float).reshape(-1, 2)
+        conf = np.asarray(rec["conf"], dtype=float).reshape(-1)
+        robot = np.asarray(rec["robot"], dtype=float)
+        ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]))
+        people, conf = people[ok], conf[ok]
+        truth = np.asarray(rec["truth"], dtype=float).reshape(-1, 2)
+        ids = rec["truth_ids"]
+        det_idx, truth_idx, unmatched = match_to_truth(people, truth, self.match_radius)
+        for di, ti in zip(det_idx.tolist(), truth_idx.tolist()):
+            self.found.setdefault(int(ids[ti]), int(rec["action_index"]))
+            self.distance_confidence.append([float(np.hypot(*(truth[ti] - robot[:2]))), float(conf[di])])
+        self.false_detections += len(unmatched)
+        for p in people[unmatched]:
+            if not self.fp_places or np.min(np.hypot(*(np.asarray(self.fp_places) - p).T)) > self.match_radius:
+                self.fp_places.append(p)
+        return ok
+
+
+def nearest_object_kinds(world, places, radius: float = 0.5) -> Dict[str, int]:
+    """How many of ``places`` (map) lie within ``radius`` of each obstacle kind of ``world`` (surface
+    distance; the nearest obstacle wins); the others count as ``"other"`` (walls, free space)."""
+    counts: Dict[str, int] = {}
+    for p in np.asarray(places, dtype=float).reshape(-1, 2):
+        best, kind = radius, "other"
+        for ob in world.obstacles:
+            if ob.shape == "circle":
+                d = float(np.hypot(*(p - ob.center))) - ob.radius
+            else:
+                c, s_ = math.cos(ob.yaw), math.sin(ob.yaw)
+                q = p - ob.center
+                local = np.abs([c * q[0] + s_ * q[1], -s_ * q[0] + c * q[1]]) - 0.5 * np.asarray(ob.size)
+                d = float(np.hypot(*np.maximum(local, 0.0)))
+            if d <= best:
+                best, kind = d, ob.kind
+        counts[kind] = counts.get(kind, 0) + 1
+    return counts
+
+
+def score_snapshots(records: List[Dict[str, Any]], confirmation: ConfirmationConfig,
+                    match_radius: float = 0.5) -> RunScorer:
+    """Re-score recorded snapshots (``EpisodeResult.snapshots``) under another rule, offline."""
+    scorer = RunScorer(confirmation, match_radius)
+    for rec in records:
+        scorer.add(rec)
+    return scorer
+
+
+def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapshot, truth_xy: np.ndarray,
+                    truth_ids: np.ndarray) -> Dict[str, Any]:
+    """JSON-ready record of one snapshot (``map`` frame): the robot pose, the detected people
+    (confidence >= ``conf_thresh``) with confidence and window support, and the ground truth."""
+    def r3(a) -> Any:
+        return np.round(np.asarray(a, dtype=float), 3).tolist()
+
+    return {"action_index": int(action_index), "sim_time": round(float(sim_time), 3), "robot": r3(robot_pose),
+            "people": r3(snap.people), "conf": r3(snap.people_confidence),
+            "support": [int(v) for v in snap.people_support], "n_scans": int(snap.n_scans),
+            "truth": r3(truth_xy), "truth_ids": [int(v) for v in truth_ids]}
+
+
 # ---------------------------------------------------------------------------- run
 @dataclass
 class EpisodeConfig:
@@ -223,6 +316,14 @@ class EpisodeConfig:
     point_resolution: float = 0.15
     min_support: int = 1  # scans of the window a person must be detected in (1 = thesis: any detection)
     stop_when_all_found: bool = True  # end the run like the thesis: all people detected (a test-bench shortcut)
+    # parameters of the tracked confirmation rule (None: ConfirmationConfig(rule="tracked") defaults);
+    # every run is scored with the thesis rule and with this one
+    confirmation: Optional[ConfirmationConfig] = None
+    stop_rule: str = "any"  # whose "all found" ends the run: "any" (thesis Eq 6.2) | "tracked"
+
+    def __post_init__(self) -> None:
+        if self.stop_rule not in RULES:
+            raise ValueError("stop_rule must be one of %s, got %r" % (RULES, self.stop_rule))
 
 
 @dataclass
@@ -236,6 +337,18 @@ class EpisodeResult:
     first_found_action: Dict[int, int]  # person id -> 1-based action count when first found (0 = at start)
     false_people: int
     false_positive_detections: int
+    # the same under the tracked confirmation rule (policy/confirmation.py): people confirmed and the
+    # false people among confirmed detections; first_confirmed_action as first_found_action
+    confirmed_found_ids: List[int]
+    first_confirmed_action: Dict[int, int]
+    confirmed_false_people: int
+    confirmed_false_detections: int
+    stop_rule: str
+    walking_ids: List[int]  # ground-truth people of kind "walking" (the others stand, queue or form groups)
+    action_names: List[str]  # every decision's action (Eq 5.18 names; "*" = people_first)
+    # obstacle kind next to each false person (nearest_object_kinds), thesis rule and tracked rule
+    false_people_objects: Dict[str, int]
+    confirmed_false_people_objects: Dict[str, int]
     actions: int
     sim_time: float
     wall_time: float
@@ -246,6 +359,8 @@ class EpisodeResult:
     steps: List[Dict[str, Any]] = field(default_factory=list)
     # (distance robot-person, confidence) of every matched detection: chapter 6.4.8 correlation data
     distance_confidence: List[List[float]] = field(default_factory=list)
+    # per snapshot (only with ``record_snapshots``): what the scoring rules need, see :func:`snapshot_record`
+    snapshots: List[Dict[str, Any]] = field(default_factory=list)
 
     @property
     def people_found(self) -> int:
@@ -254,7 +369,9 @@ class EpisodeResult:
     def to_dict(self) -> Dict[str, Any]:
         d = asdict(self)
         d["people_found"] = self.people_found
+        d["people_confirmed"] = len(self.confirmed_found_ids)
         d["first_found_action"] = {str(k): v for k, v in self.first_found_action.items()}
+        d["first_confirmed_action"] = {str(k): v for k, v in self.first_confirmed_action.items()}
         return d
 
 
@@ -314,7 +431,7 @@ def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWin
 
 def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: PolicyAdapter,
                 planner_cfg: Optional[PlannerConfig] = None, follower_cfg: Optional[FollowerConfig] = None,
-                record_steps: bool = True) -> EpisodeResult:
+                record_steps: bool = True, record_snapshots: bool = False) -> EpisodeResult:
     """One run of ``policy`` in ``cfg.world`` with ``cfg.seed`` (see module docstring)."""
     wall0 = time.time()
     sim = Simulator.from_world(cfg.world, seed=cfg.seed)
@@ -325,13 +442,16 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
     policy.set_map(grid)
     pipeline.reset()
     window = PerceptionWindow(cfg.point_resolution, 0.5, cfg.conf_thresh, cfg.min_support)
-    n_true = len(sim.people())
-    found: Dict[int, int] = {}
-    fp_places: List[np.ndarray] = []
-    fp_detections = 0
+    truth0 = sim.people()
+    n_true = len(truth0)
+    walking = [int(i) for i, k in zip(truth0.ids, truth0.kinds) if k == "walking"]
+    thesis = RunScorer(THESIS, cfg.match_radius)
+    tracked = RunScorer(cfg.confirmation or ConfirmationConfig(rule="tracked"), cfg.match_radius)
+    stopper = thesis if cfg.stop_rule == "any" else tracked
     outcomes: Dict[str, int] = {}
     steps: List[Dict[str, Any]] = []
-    dist_conf: List[List[float]] = []
+    snapshots: List[Dict[str, Any]] = []
+    action_names: List[str] = []
     distance, collisions, actions, cum_reward = 0.0, 0, 0, 0.0
     last_succeeded = True
     while True:
@@ -339,28 +459,27 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
         perceive(sim, pipeline, window, cfg.aggregation_window)
         snap = window.snapshot()
         truth = sim.people()
-        det_idx, truth_idx, unmatched = match_to_truth(snap.people, truth.positions, cfg.match_radius)
         robot = sim.robot_pose
-        for di, ti in zip(det_idx.tolist(), truth_idx.tolist()):
-            pid = int(truth.ids[ti])
-            found.setdefault(pid, actions)
-            dist_conf.append([float(np.hypot(*(truth.positions[ti] - robot[:2]))), float(snap.people_confidence[di])])
-        fp_detections += len(unmatched)
-        for p in snap.people[unmatched]:
-            if not fp_places or np.min(np.hypot(*(np.asarray(fp_places) - p).T)) > cfg.match_radius:
-                fp_places.append(p)
+        rec = snapshot_record(actions, sim.time, robot, snap, truth.positions, truth.ids)
+        thesis.add(rec)
+        tracked.add(rec)
+        if record_snapshots:
+            snapshots.append(rec)
         reward_info = policy.observe(snap, last_succeeded) if actions else {}
         cum_reward = float(reward_info.get("cumulative_reward", cum_reward))
         record = {"action_index": actions, "sim_time": round(sim.time, 3), "robot": robot.round(3).tolist(),
                   "n_likely": len(snap.likely), "n_undefined": len(snap.undefined), "n_people": len(snap.people),
-                  "found": len(found), **reward_info}
+                  "found": len(thesis.found), "confirmed": len(tracked.found), **reward_info}
         done = (actions >= cfg.max_actions or sim.time >= cfg.max_time
-                or (cfg.stop_when_all_found and n_true > 0 and len(found) == n_true))
+                or (cfg.stop_when_all_found and n_true > 0 and len(stopper.found) == n_true))
         if done:
             if record_steps:
                 steps.append(record)
             break
+        if hasattr(policy, "set_time"):
+            policy.set_time(sim.time)
         goal, info = policy.decide(robot, snap)
+        action_names.append(str(info.get("action")) + ("*" if info.get("fallback") == "people_first" else ""))
         record.update(info)
         actions += 1
         if goal is None:
@@ -377,9 +496,16 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
             steps.append(record)
     return EpisodeResult(
         world=cfg.world, scenario=cfg.scenario, policy=policy.name, seed=cfg.seed, n_true_people=n_true,
-        found_ids=sorted(found), first_found_action=found, false_people=len(fp_places),
-        false_positive_detections=fp_detections, actions=actions, sim_time=round(sim.time, 3),
+        found_ids=sorted(thesis.found), first_found_action=dict(thesis.found), false_people=thesis.false_people,
+        false_positive_detections=thesis.false_detections,
+        confirmed_found_ids=sorted(tracked.found), first_confirmed_action=dict(tracked.found),
+        confirmed_false_people=tracked.false_people, confirmed_false_detections=tracked.false_detections,
+        stop_rule=cfg.stop_rule, action_names=action_names, walking_ids=walking,
+        false_people_objects=nearest_object_kinds(sim.world, thesis.fp_places),
+        confirmed_false_people_objects=nearest_object_kinds(sim.world, tracked.fp_places),
+        actions=actions, sim_time=round(sim.time, 3),
         wall_time=round(time.time() - wall0, 3), distance=round(distance, 3), collisions=collisions,
-        nav_outcomes=outcomes, cumulative_reward=cum_reward, steps=steps, distance_confidence=dist_conf,
+        nav_outcomes=outcomes, cumulative_reward=cum_reward, steps=steps,
+        distance_confidence=thesis.distance_confidence, snapshots=snapshots,
     )
 

@@ -1,10 +1,22 @@
 """`run_experiments`: the chapter 6 test configurations and the airport terminal, in the simulator.
 
-Lab suite (thesis 6.2): the six lab worlds x {DANGER, DISCOVER} x seeds with the deterministic
-policy, stopped like the thesis' trials when every person was found (or after ``max_actions``).
+Two definitions of a detected person (policy/confirmation.py), every run is scored with both:
+
+* ``any`` (the thesis: Algorithm 13 keeps detections with confidence >= 35 %, Eq 6.2 counts a
+  person found when "detected at least one time during the test");
+* ``tracked`` (beyond the thesis, config/policy.yaml ``confirmation``): a map-frame track of the
+  person detected in several perception windows from viewpoints the robot moved between, with
+  a high median confidence and hit ratio - a person the robot made certain by moving.
+
+Lab suites (thesis 6.2): the six lab worlds x {DANGER, DISCOVER} x seeds with the deterministic
+policy. Suite ``lab`` stops a run like the thesis' trials when every person was detected (rule
+``any``) or after ``max_actions``; suite ``lab_tracked`` stops when every person was confirmed
+(rule ``tracked``), so that "actions to the first detection" compares DANGER and DISCOVER on
+the detections the robot had to work for.
 Airport suite: a fixed budget of sim time in ``airport_terminal``; the deterministic policy in
 both scenarios against the baselines (static robot, random goals, nearest point), scored by the
-fraction of ground-truth people confirmed within the budget.
+fraction of ground-truth people found (rule ``any``) and confirmed (rule ``tracked``) within the
+budget, one to one per window (Hungarian), so that one detection cannot count two people.
 
 Every run is appended to ``results.jsonl`` as soon as it ends (one flushed line), so an
 interrupted campaign resumes where it stopped; ``summary.json``, plots and the ``## Experiments``
@@ -39,12 +51,17 @@ from social_active_perception.io_utils import (
     write_markdown_section,
 )
 from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.policy.confirmation import ConfirmationConfig, load_confirmation_config
 
 LAB_WORLDS = ("lab_only_obstacles", "lab_group_vs_single", "lab_queue", "lab_occlusion_target",
               "lab_occlusion_object", "lab_double_occlusion")
 SCENARIOS = ("DANGER", "DISCOVER")
 AIRPORT_POLICIES = ("deterministic", "static", "random", "nearest")
 LEARNED_POLICIES = ("learned", "dqn")  # learning/adapters.py; in the airport suite when --learned-model / --dqn-model
+LAB_SUITES = {"any": "lab", "tracked": "lab_tracked"}  # stop rule -> suite name
+RULES = ("any", "tracked")
+RULE_NAMES = {"any": "thesis rule (any detection >= threshold, Eq 6.2)",
+              "tracked": "tracked rule (confirmed from several viewpoints)"}
 
 
 def run_key(suite: str, world: str, scenario: str, policy: str, seed: int) -> str:
@@ -64,12 +81,23 @@ def make_pipeline(opts: Dict[str, Any]) -> PerceptionPipeline:
     return PerceptionPipeline(classifier, "drspaam", detector, hybrid=opts["hybrid"])
 
 
+def deterministic_names(opts: Dict[str, Any]) -> List[str]:
+    """``deterministic`` (preset ``--policy-preset``) and ``deterministic@<preset>`` per ``--compare-presets``."""
+    return ["deterministic"] + ["deterministic@" + p for p in opts.get("compare_presets") or []]
+
+
+def preset_of(policy: str, opts: Dict[str, Any]) -> str:
+    return policy.split("@", 1)[1] if "@" in policy else opts["policy_preset"]
+
+
 def make_policy(name: str, scenario: str, seed: int, opts: Dict[str, Any]):
-    if name == "deterministic":
+    if name.split("@", 1)[0] == "deterministic":
         from social_active_perception.policy import DeterministicPolicy, load_policy_config
 
-        cfg = load_policy_config(overrides={"preset": opts["policy_preset"], "scenario": scenario, "seed": seed})
-        return DeterministicAdapter(DeterministicPolicy(scenario, cfg))
+        cfg = load_policy_config(overrides={"preset": preset_of(name, opts), "scenario": scenario, "seed": seed})
+        confirmation = (ConfirmationConfig(**dict(opts["confirmation"], rule="tracked")) if opts.get("confirmation")
+                        else load_confirmation_config(overrides={"rule": "tracked"}))
+        return DeterministicAdapter(DeterministicPolicy(scenario, cfg, confirmation=confirmation), name=name)
     if name == "static":
         return StaticAdapter()
     if name == "random":
@@ -85,12 +113,15 @@ def make_policy(name: str, scenario: str, seed: int, opts: Dict[str, Any]):
 
 def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, Any]:
     suite, world, scenario, policy, seed, opts = job
-    if suite == "lab":
+    confirmation = ConfirmationConfig(**dict(opts["confirmation"], rule="tracked"))
+    if suite in LAB_SUITES.values():
+        stop_rule = "tracked" if suite == LAB_SUITES["tracked"] else "any"
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=opts["max_actions"],
-                            max_time=opts["max_time"], stop_when_all_found=True)
+                            max_time=opts["max_time"], stop_when_all_found=True, confirmation=confirmation,
+                            stop_rule=stop_rule)
     else:
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=10_000,
-                            max_time=opts["airport_budget"], stop_when_all_found=False)
+                            max_time=opts["airport_budget"], stop_when_all_found=False, confirmation=confirmation)
     cfg.min_support = int(opts.get("min_support", 1))
     cfg.conf_thresh = float(opts.get("conf_thresh", 0.35))
     result = run_episode(cfg, make_pipeline(opts), make_policy(policy, scenario, seed, opts), record_steps=False)
@@ -101,16 +132,19 @@ def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, A
 
 def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
     jobs = []
+    dets = deterministic_names({"compare_presets": getattr(args, "compare_presets", None)})
     if args.suite in ("lab", "all"):
-        for world in args.worlds or LAB_WORLDS:
-            for scenario in args.scenarios:
-                for seed in range(args.seeds):
-                    jobs.append(("lab", world, scenario, "deterministic", seed))
+        for rule in args.lab_stop_rules:
+            for policy in dets:
+                for world in args.worlds or LAB_WORLDS:
+                    for scenario in args.scenarios:
+                        for seed in range(args.seeds):
+                            jobs.append((LAB_SUITES[rule], world, scenario, policy, seed))
     if args.suite in ("airport", "all"):
         for seed in range(args.airport_seeds):
             learned = [p for p in LEARNED_POLICIES if getattr(args, p + "_model", None)]
-            for policy in AIRPORT_POLICIES + tuple(learned):
-                for scenario in (args.scenarios if policy in ("deterministic",) + LEARNED_POLICIES else ("-",)):
+            for policy in tuple(dets) + AIRPORT_POLICIES[1:] + tuple(learned):
+                for scenario in (args.scenarios if policy in tuple(dets) + LEARNED_POLICIES else ("-",)):
                     jobs.append(("airport", "airport_terminal", scenario, policy, seed))
     return jobs
 
@@ -120,19 +154,57 @@ def load_done(path: str) -> Dict[str, Dict[str, Any]]:
     return {rec["key"]: rec for rec in read_jsonl(path)}
 
 
+def _is_lab(suite: str) -> bool:
+    return suite in LAB_SUITES.values()
+
+
 def summarize(records: List[Dict[str, Any]]) -> Dict[str, Any]:
+    """Per (suite, world, scenario, policy): the metrics under both rules (``configs[key][rule]``);
+    the 6.4.8 correlation (suite ``lab``, thesis rule) and the DANGER / DISCOVER first-detection
+    comparison (``first_detection[suite][scenario]``, lab worlds with people, the suite's own rule)."""
     groups: Dict[str, List[Dict[str, Any]]] = {}
     for r in records:
         groups.setdefault("%s/%s/%s/%s" % (r["suite"], r["world"], r["scenario"], r["policy"]), []).append(r)
-    out: Dict[str, Any] = {"configs": {}}
+    out: Dict[str, Any] = {"configs": {}, "first_detection": {}}
     for key, rs in sorted(groups.items()):
-        s = metrics.summarize_config(rs)
+        out["configs"][key] = {rule: metrics.summarize_config(rs, rule) for rule in RULES}
         if rs[0]["suite"] == "airport":
-            s["fraction_found"] = metrics.mean_std([r["people_found"] / max(1, r["n_true_people"]) for r in rs])
-        out["configs"][key] = s
+            for rule in RULES:
+                found_key = metrics.RULE_KEYS[rule]["found"]
+                split = {}
+                for name, pick in (("walking", True), ("not_walking", False)):
+                    fr = []
+                    for r in rs:
+                        walk = set(r.get("walking_ids") or [])
+                        ids = [i for i in range(r["n_true_people"]) if (i in walk) == pick]
+                        if ids:
+                            fr.append(len(set(r[found_key]) & set(ids)) / float(len(ids)))
+                    split[name] = metrics.mean_std(fr)
+                out["configs"][key][rule]["fraction_by_motion"] = split
     for scenario in SCENARIOS:
-        pairs = [p for r in records if r["suite"] == "lab" and r["scenario"] == scenario for p in r["distance_confidence"]]
+        pairs = [p for r in records if r["suite"] == "lab" and r["policy"] == "deterministic"
+                 and r["scenario"] == scenario for p in r["distance_confidence"]]
         out["correlation_" + scenario] = metrics.distance_confidence_correlation(pairs)
+    for rule, suite in LAB_SUITES.items():
+        for policy in sorted({r["policy"] for r in records if r["suite"] == suite}):
+            per: Dict[str, Any] = {}
+            for scenario in SCENARIOS:
+                rs = [r for r in records if r["suite"] == suite and r["policy"] == policy and r["scenario"] == scenario
+                      and r["n_true_people"] > 0]
+                firsts = [metrics.actions_to_first(r, rule) for r in rs]
+                per[scenario] = dict(metrics.mean_std([f for f in firsts if not np.isnan(f)]), runs=len(rs),
+                                     never=sum(1 for f in firsts if np.isnan(f)))
+            if any(per[sc]["runs"] for sc in SCENARIOS):
+                out["first_detection"].setdefault(suite, {})[policy] = dict(per, rule=rule)
+            # do the scenarios behave differently at all? same world and seed, same action sequence?
+            by = {(r["world"], r["seed"], r["scenario"]): r.get("action_names") or [] for r in records
+                  if r["suite"] == suite and r["policy"] == policy}
+            pairs = [(by[(w, sd, "DANGER")], by[(w, sd, "DISCOVER")]) for (w, sd, sc) in by
+                     if sc == "DANGER" and (w, sd, "DISCOVER") in by]
+            if pairs:
+                out.setdefault("same_actions", {}).setdefault(suite, {})[policy] = {
+                    "pairs": len(pairs), "identical": sum(1 for a, b in pairs if a == b),
+                    "first_identical": sum(1 for a, b in pairs if a[:1] == b[:1])}
     return out
 
 
@@ -143,38 +215,46 @@ def plot(summary: Dict[str, Any], records: List[Dict[str, Any]], out_dir: str) -
     import matplotlib.pyplot as plt
 
     paths = []
-    lab = {k: v for k, v in summary["configs"].items() if k.startswith("lab/")}
-    if lab:
-        worlds = [w for w in LAB_WORLDS if any("/%s/" % w in k for k in lab)]
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    confs = summary["configs"]
+    lab_rows = [(rule, suite, policy) for rule, suite in LAB_SUITES.items()
+                for policy in sorted({k.split("/")[3] for k in confs if k.startswith(suite + "/")})]
+    if lab_rows:
+        worlds = [w for w in LAB_WORLDS if any("/%s/" % w in k for k in confs)]
+        fig, axes = plt.subplots(len(lab_rows), 3, figsize=(16, 4 * len(lab_rows)), squeeze=False)
         x = np.arange(len(worlds))
-        for i, scenario in enumerate(SCENARIOS):
-            acc = [lab.get("lab/%s/%s/deterministic" % (w, scenario), {}).get("accuracy", np.nan) for w in worlds]
-            fp = [lab.get("lab/%s/%s/deterministic" % (w, scenario), {}).get("false_people", {}).get("mean", np.nan)
-                  for w in worlds]
-            axes[0].bar(x + (i - 0.5) * 0.38, acc, 0.38, label=scenario)
-            axes[1].bar(x + (i - 0.5) * 0.38, fp, 0.38, label=scenario)
-        for ax, title in zip(axes, ("accuracy (Eq 6.1)", "false people per run")):
-            ax.set_xticks(x)
-            ax.set_xticklabels([w.replace("lab_", "") for w in worlds], rotation=30, ha="right")
-            ax.set_title(title)
-            ax.legend()
+        for row, (rule, suite, policy) in enumerate(lab_rows):
+            for i, scenario in enumerate(SCENARIOS):
+                ss = [confs.get("%s/%s/%s/%s" % (suite, w, scenario, policy), {}).get(rule, {}) for w in worlds]
+                acc = [s.get("accuracy", np.nan) for s in ss]
+                fp = [s.get("false_people", {}).get("mean", np.nan) for s in ss]
+                first = [s.get("actions_to_first_detection", {}).get("mean", np.nan) for s in ss]
+                for ax, v in zip(axes[row], (acc, fp, first)):
+                    ax.bar(x + (i - 0.5) * 0.38, v, 0.38, label=scenario)
+            for ax, title in zip(axes[row], ("accuracy (Eq 6.1)", "false people per run", "actions to 1st detection")):
+                ax.set_xticks(x)
+                ax.set_xticklabels([w.replace("lab_", "") for w in worlds], rotation=30, ha="right")
+                ax.set_title("%s - %s, %s rule, %s" % (title, suite, rule, policy), fontsize=9)
+                ax.legend()
         fig.tight_layout()
         p = os.path.join(out_dir, "lab_accuracy.png")
-        fig.savefig(p, dpi=90)
+        fig.savefig(p, dpi=80)
         plt.close(fig)
         paths.append(p)
-    air = {k: v for k, v in summary["configs"].items() if k.startswith("airport/")}
+    air = {k: v for k, v in confs.items() if k.startswith("airport/")}
     if air:
-        fig, ax = plt.subplots(figsize=(7, 4))
+        fig, ax = plt.subplots(figsize=(8, 4))
         names = sorted(air)
-        means = [air[k]["fraction_found"]["mean"] for k in names]
-        stds = [air[k]["fraction_found"]["std"] for k in names]
-        ax.bar(range(len(names)), means, yerr=stds, capsize=4, color="tab:blue")
-        ax.set_xticks(range(len(names)))
+        x = np.arange(len(names))
+        for i, rule in enumerate(RULES):
+            means = [air[k][rule]["fraction_found"]["mean"] for k in names]
+            stds = [air[k][rule]["fraction_found"]["std"] for k in names]
+            ax.bar(x + (i - 0.5) * 0.38, means, 0.38, yerr=stds, capsize=4,
+                   label="found, any detection (thesis)" if rule == "any" else "confirmed, tracked rule")
+        ax.set_xticks(x)
         ax.set_xticklabels([k.split("/", 2)[2].replace("/", "\n") for k in names])
-        ax.set_ylabel("fraction of people confirmed")
+        ax.set_ylabel("fraction of the people")
         ax.set_title("airport_terminal, fixed sim-time budget (mean +- std over seeds)")
+        ax.legend(fontsize=8)
         fig.tight_layout()
         p = os.path.join(out_dir, "airport_fraction_found.png")
         fig.savefig(p, dpi=90)
@@ -201,51 +281,186 @@ def _fmt(ms: Dict[str, float], digits: int = 2) -> str:
     return "%.*f +- %.*f" % (digits, ms["mean"], digits, ms["std"])
 
 
+def _range(ms: Dict[str, float], digits: int = 3) -> str:
+    if ms is None or np.isnan(ms.get("mean", np.nan)):
+        return "-"
+    return "%.*f +- %.*f [%.*f, %.*f]" % (digits, ms["mean"], digits, ms["std"], digits, ms["min"], digits, ms["max"])
+
+
+def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]]:
+    """Issue 5's goals, measured: (goal, measured value, met?) per suite / rule / deterministic variant."""
+    confs = summary["configs"]
+    out: List[Tuple[str, str, Optional[bool]]] = []
+    for rule, suite in LAB_SUITES.items():
+        policies = sorted({k.split("/")[3] for k in confs if k.startswith(suite + "/")})
+        for policy in policies:
+            lab = {k: v[rule] for k, v in confs.items() if k.startswith(suite + "/") and k.split("/")[3] == policy}
+            tag = "suite `%s`, %s rule, %s" % (suite, rule, policy)
+            af = [(k, v["all_found_fraction"]) for k, v in lab.items() if v["n_true_people"] > 0]
+            if af:
+                worst = min(af, key=lambda kv: kv[1])
+                out.append(("lab: all people found in >= 95%% of runs, both scenarios (%s)" % tag,
+                            "lowest %.0f%% (%s)" % (100 * worst[1], "/".join(worst[0].split("/")[1:3])),
+                            worst[1] >= 0.95))
+            for w in ("lab_only_obstacles", "lab_occlusion_object"):
+                keys = ["%s/%s/%s/%s" % (suite, w, sc, policy) for sc in SCENARIOS]
+                keys = [k for k in keys if k in lab]
+                if keys:
+                    out.append(("lab: zero false people in %s (%s)" % (w, tag), "mean per run: " + ", ".join(
+                        "%s %.2f" % (k.split("/")[2], lab[k]["false_people"]["mean"]) for k in keys),
+                        all(lab[k]["false_people"]["mean"] == 0 for k in keys)))
+            fd = summary.get("first_detection", {}).get(suite, {}).get(policy)
+            if fd and all(fd[sc]["runs"] for sc in SCENARIOS):
+                a, b = fd["DANGER"]["mean"], fd["DISCOVER"]["mean"]
+                out.append(("lab: DANGER reaches its first detection in fewer actions than DISCOVER (%s)" % tag,
+                            "DANGER %.2f +- %.2f vs DISCOVER %.2f +- %.2f actions (%d / %d runs)"
+                            % (a, fd["DANGER"]["std"], b, fd["DISCOVER"]["std"], fd["DANGER"]["runs"],
+                               fd["DISCOVER"]["runs"]), bool(a < b)))
+    air = {k: v for k, v in confs.items() if k.startswith("airport/")}
+    for rule in RULES:
+        det = {k: v[rule]["fraction_found"] for k, v in air.items() if k.split("/")[3].startswith("deterministic")}
+        base = {k: v[rule]["fraction_found"] for k, v in air.items()
+                if k.split("/")[3] in ("static", "random", "nearest")}
+        if not det or not base:
+            continue
+        best = max(base.items(), key=lambda kv: kv[1]["mean"])
+        for k, v in sorted(det.items()):
+            out.append(("airport: fraction of people %s higher than every baseline (%s rule, %s %s)"
+                        % ("found" if rule == "any" else "confirmed", rule, k.split("/")[3], k.split("/")[2]),
+                        "%.3f +- %.3f; best baseline %s %.3f +- %.3f" % (v["mean"], v["std"], best[0].split("/")[3],
+                                                                         best[1]["mean"], best[1]["std"]),
+                        bool(v["mean"] > best[1]["mean"])))
+    return out
+
+
 def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str]) -> str:
+    confs = summary["configs"]
+    c = opts["confirmation"]
     lines = ["## Experiments (thesis chapter 6)", "",
-             "Produced by `%s` (%s). Detection: %s, leg classifier preset %s, policy preset %s."
+             "Produced by `%s` (%s). Detection: %s, leg classifier preset %s, policy preset %s, detection threshold "
+             "%.2f. Tracked rule (config/policy.yaml `confirmation`): a person is confirmed once a map-frame track "
+             "(one-to-one, gate %.2f m) was detected in >= %d perception windows, from robot positions >= %.2f m "
+             "apart, with median confidence >= %.2f and in >= %.0f%% of the windows it was in the field of view."
              % (command, time.strftime("%Y-%m-%d"), opts["detection"] + ("" if opts["detection"] == "template"
                                                                           else " (%s)" % opts["checkpoint"]),
-                opts["classifier"], opts["policy_preset"]), ""]
-    lab = {k: v for k, v in summary["configs"].items() if k.startswith("lab/")}
-    if lab:
-        lines += ["### Lab configurations (6.2), deterministic policy", "",
-                  "| world | scenario | runs | people | found | all found | accuracy Eq 6.1 | false people | "
-                  "actions to 1st | actions total | sim time s |",
-                  "|---|---|---:|---:|---|---:|---:|---|---|---|---|"]
-        for k, s in lab.items():
-            _, world, scenario, _ = k.split("/")
+                opts["classifier"], opts["policy_preset"], opts["conf_thresh"], c["gate"], c["min_snapshots"],
+                c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]), ""]
+    checks = goal_checks(summary)
+    if checks:
+        lines += ["### Goals of issue 5, as measured by this run", "", "| goal | measured | met |", "|---|---|---|"]
+        for goal, value, ok in checks:
+            lines.append("| %s | %s | %s |" % (goal, value, "-" if ok is None else ("yes" if ok else "**no**")))
+        lines.append("")
+    for rule, suite in LAB_SUITES.items():
+        lab = {k: v for k, v in confs.items() if k.startswith(suite + "/")}
+        if not lab:
+            continue
+        other = "tracked" if rule == "any" else "any"
+        if rule == "any":
+            lines += ["### Lab configurations (6.2), deterministic policy - thesis definition", "",
+                      "Suite `lab`: a run stops when every person was detected once (thesis 6: \"stopped after the "
+                      "robot has detected all people\") or after %d actions. *found*, *accuracy*, *false people*, "
+                      "*actions* use the thesis rule; the last two columns score the same runs with the tracked rule."
+                      % opts["max_actions"], ""]
+        else:
+            lines += ["### Lab configurations (6.2), deterministic policy - tracked (confirmed) definition", "",
+                      "Suite `lab_tracked`: a run stops when every person was confirmed or after %d actions. *found*, "
+                      "*accuracy*, *false people*, *actions* use the tracked rule; the last two columns score the same "
+                      "runs with the thesis rule." % opts["max_actions"], ""]
+        lines += ["| world | scenario | policy preset | runs | people | found | all found | accuracy Eq 6.1 | "
+                  "false people | actions to 1st | actions to max | actions total | sim time s | found (%s) | "
+                  "false people (%s) |" % (other, other),
+                  "|---|---|---|---:|---:|---|---:|---:|---|---|---|---|---|---|---|"]
+        for k, both in lab.items():
+            _, world, scenario, policy = k.split("/")
+            s, o = both[rule], both[other]
             af = "-" if np.isnan(s["all_found_fraction"]) else "%.0f%%" % (100 * s["all_found_fraction"])
-            lines.append("| %s | %s | %d | %d | %s | %s | %.2f | %s | %s | %s | %s |" % (
-                world, scenario, s["runs"], s["n_true_people"], _fmt(s["people_found"]), af, s["accuracy"],
-                _fmt(s["false_people"]), _fmt(s["actions_to_first_detection"]), _fmt(s["actions_total"]),
-                _fmt(s["sim_time_s"], 1)))
+            lines.append("| %s | %s | %s | %d | %d | %s | %s | %.2f | %s | %s | %s | %s | %s | %s | %s |" % (
+                world, scenario, preset_of(policy, opts), s["runs"], s["n_true_people"], _fmt(s["people_found"]), af,
+                s["accuracy"],
+                _fmt(s["false_people"]), _fmt(s["actions_to_first_detection"]), _fmt(s["actions_to_max_people"]),
+                _fmt(s["actions_total"]), _fmt(s["sim_time_s"], 1), _fmt(o["people_found"]), _fmt(o["false_people"])))
         lines.append("")
-        for scenario in SCENARIOS:
-            c = summary.get("correlation_" + scenario, {})
-            lines.append("- distance-confidence correlation (6.4.8), %s: r = %.3f over %d detections, fit "
-                         "confidence = %.4f * d + %.4f" % (scenario, c.get("correlation", np.nan), c.get("n", 0),
-                                                           c.get("slope", np.nan), c.get("intercept", np.nan)))
+        objs: Dict[str, int] = {}
+        for both in lab.values():
+            for kind, n in both[rule]["false_people_objects"].items():
+                objs[kind] = objs.get(kind, 0) + n
+        if objs:
+            lines.append("- false people (%s rule) of all runs of this suite, by the obstacle within 0.5 m: %s" % (
+                rule, ", ".join("%s %d" % kv for kv in sorted(objs.items(), key=lambda kv: -kv[1]))))
+        for policy, sa in sorted(summary.get("same_actions", {}).get(suite, {}).items()):
+            lines.append("- preset %s: DANGER and DISCOVER chose the same first action in %d of %d (world, seed) "
+                         "pairs and the same whole action sequence in %d" % (
+                             preset_of(policy, opts), sa["first_identical"], sa["pairs"], sa["identical"]))
+        for policy, fd in sorted(summary.get("first_detection", {}).get(suite, {}).items()):
+            lines.append("- actions to the first %s, lab worlds with people, suite `%s`, preset %s: DANGER %s "
+                         "(%d runs, %d never), DISCOVER %s (%d runs, %d never)" % (
+                             "detection" if rule == "any" else "confirmed person", suite, preset_of(policy, opts),
+                             _fmt(fd["DANGER"]), fd["DANGER"]["runs"], fd["DANGER"]["never"], _fmt(fd["DISCOVER"]),
+                             fd["DISCOVER"]["runs"], fd["DISCOVER"]["never"]))
+        if rule == "any":
+            for scenario in SCENARIOS:
+                cc = summary.get("correlation_" + scenario, {})
+                lines.append("- distance-confidence correlation (6.4.8), %s: r = %.3f over %d detections, fit "
+                             "confidence = %.4f * d + %.4f (thesis Table 6.1: r = %s)" % (
+                                 scenario, cc.get("correlation", np.nan), cc.get("n", 0), cc.get("slope", np.nan),
+                                 cc.get("intercept", np.nan), "-0.341" if scenario == "DANGER" else "-0.350"))
         lines.append("")
-    air = {k: v for k, v in summary["configs"].items() if k.startswith("airport/")}
+    air = {k: v for k, v in confs.items() if k.startswith("airport/")}
     if air:
         lines += ["### Airport terminal, %.0f s of sim time per run" % opts["airport_budget"], "",
-                  "| policy | scenario | runs | people in world | fraction confirmed | false people | actions | "
-                  "distance m |", "|---|---|---:|---:|---|---|---|---|"]
-        for k, s in air.items():
+                  "Same seeds for every policy; mean +- std [min, max] over seeds. Per perception window, detections "
+                  "are matched to ground-truth people one to one (Hungarian, 0.5 m); with the tracked rule only "
+                  "confirmed detections take part.", "",
+                  "| policy | scenario | runs | people in world | fraction found (thesis rule) | false people (thesis) | "
+                  "fraction confirmed (tracked rule) | false people (tracked) | confirmed: walking / not walking | "
+                  "actions | distance m |",
+                  "|---|---|---:|---:|---|---|---|---|---|---|---|"]
+        for k, both in air.items():
             _, _, scenario, policy = k.split("/")
-            lines.append("| %s | %s | %d | %d | %s | %s | %s | %s |" % (
-                policy, scenario, s["runs"], s["n_true_people"], _fmt(s["fraction_found"], 3),
-                _fmt(s["false_people"]), _fmt(s["actions_total"], 1), _fmt(s["distance_m"], 1)))
+            a, t = both["any"], both["tracked"]
+            motion = t.get("fraction_by_motion", {})
+            lines.append("| %s | %s | %d | %d | %s | %s | %s | %s | %s / %s | %s | %s |" % (
+                policy if not policy.startswith("deterministic") else "deterministic (%s)" % preset_of(policy, opts),
+                scenario, a["runs"], a["n_true_people"], _range(a["fraction_found"]), _fmt(a["false_people"], 1),
+                _range(t["fraction_found"]), _fmt(t["false_people"], 1),
+                "%.3f" % motion["walking"]["mean"] if "walking" in motion else "-",
+                "%.3f" % motion["not_walking"]["mean"] if "not_walking" in motion else "-",
+                _fmt(a["actions_total"], 1), _fmt(a["distance_m"], 1)))
+        lines.append("")
+        lines.append("- budget use per run (mean): " + "; ".join(
+            "%s%s %.1f perception windows, %.1f m driven, %.2f people confirmed per window" % (
+                ("deterministic " + preset_of(k.split("/")[3], opts)) if k.split("/")[3].startswith("deterministic")
+                else k.split("/")[3],
+                "" if k.split("/")[2] == "-" else " " + k.split("/")[2], v["any"]["actions_total"]["mean"] + 1,
+                v["any"]["distance_m"]["mean"],
+                v["tracked"]["people_found"]["mean"] / (v["any"]["actions_total"]["mean"] + 1))
+            for k, v in air.items()))
         lines.append("")
     lines += ["How to read these numbers:",
-              "- *found* counts a ground-truth person once any policy snapshot had a detection within 0.5 m; "
-              "*false people* are distinct places (0.5 m) of unmatched detections. In the airport, with many "
-              "false detections among 95 moving people, chance matches inflate *fraction confirmed* for every "
-              "policy alike, so compare policies, not the absolute value.",
-              "- False people in the people-free lab worlds (cones, poles, bin, desk) are the detector's; see "
-              "the Detection section for its precision on obstacles.",
-              "- *actions to 1st* = 0 means the person was already detected from the start pose.", ""]
+              "- Two definitions of a detected person, on the same runs. *Thesis rule*: one window with a detection "
+              "(confidence >= %.2f) within 0.5 m of the person, Eq 6.2; false people = distinct places (0.5 m) of "
+              "detections that matched nobody. *Tracked rule*: the same, counting only detections of confirmed "
+              "tracks (see above), so a single misfire on a cone, bin or pole is no person; false people are "
+              "counted among confirmed detections only." % opts["conf_thresh"],
+              "- Suite `lab` reproduces the thesis' trials (stop when all people were detected once); people are "
+              "visible from the start pose in these configurations as in the thesis (6.4.2: \"people are detected "
+              "from the beginning\"; 6.4.6: \"the starting detection of the human\"), so *actions to 1st* is mostly 0 "
+              "(detected before the first action) in both scenarios there. Suite `lab_tracked` runs until every "
+              "person is confirmed, which needs the robot "
+              "to move (>= %.2f m between viewpoints): its *actions to 1st* is the DANGER / DISCOVER comparison of "
+              "6.4.3 and 6.4.6." % c["min_baseline"],
+              "- False people that the tracked rule keeps are detections that stay confident from several "
+              "viewpoints; the *by the obstacle* lines say where they are (the thesis, 6.4.1, also names the cones "
+              "as its frequent false positive); removing them is the detector's job (Detection section), not the "
+              "policy's.",
+              "- Airport: with the thesis rule, hundreds of false detections among 95 people make chance matches "
+              "likely, so its fraction flatters every policy; the tracked rule needs a person to be re-detected "
+              "near the same place from two robot positions, so a walking person counts only when two windows "
+              "catch it within the 0.35 m gate (`max_speed` 0; column *walking / not walking*), and the static "
+              "robot confirms nobody by construction. Every window costs the same 1 s of standing still; a "
+              "policy that makes more, shorter moves gets more windows per run and more second viewpoints "
+              "(see the per-policy line above).", ""]
     for p in images:
         rel = os.path.relpath(p, os.path.join(PACKAGE_ROOT, "docs"))
         lines.append("![%s](%s)" % (os.path.basename(p), rel))
@@ -273,11 +488,18 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--raw", action="store_true", help="DR-SPAAM on the raw scan instead of scan_likely (hybrid)")
     ap.add_argument("--classifier", choices=sorted(lc.PRESETS), default="adaptive")
     ap.add_argument("--policy-preset", default="social")
+    ap.add_argument("--compare-presets", nargs="*", default=[],
+                    help="further policy presets run beside --policy-preset (as policy deterministic@<preset>)")
     ap.add_argument("--learned-model", default=None, help="learn_policy checkpoint: adds policy 'learned' to the airport suite")
     ap.add_argument("--dqn-model", default=None, help="train_dqn checkpoint: adds policy 'dqn' to the airport suite")
     ap.add_argument("--min-support", type=int, default=1,
                     help="scans of a window a person must be detected in (1 = any detection, as the thesis)")
     ap.add_argument("--conf-thresh", type=float, default=0.35, help="detection confidence threshold (thesis 0.35)")
+    ap.add_argument("--lab-stop-rules", nargs="*", choices=sorted(LAB_SUITES), default=["any", "tracked"],
+                    help="lab suites to run: any = suite lab (thesis: stop when all detected once), tracked = suite "
+                         "lab_tracked (stop when all confirmed)")
+    ap.add_argument("--confirm", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override config/policy.yaml confirmation keys of the tracked rule, e.g. min_snapshots=3")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments/<timestamp>)")
     ap.add_argument("--results-md", default=os.path.join(PACKAGE_ROOT, "docs", "RESULTS.md"),
@@ -285,8 +507,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = ap.parse_args(argv)
     if args.detection == "drspaam" and not args.checkpoint:
         ap.error("--detection drspaam needs --checkpoint")
-    opts = {"detection": args.detection, "checkpoint": args.checkpoint, "hybrid": not args.raw,
-            "classifier": args.classifier, "policy_preset": args.policy_preset, "max_actions": args.max_actions,
+    try:
+        overrides = dict(kv.split("=", 1) for kv in args.confirm)
+        confirmation = load_confirmation_config(overrides=dict(overrides, rule="tracked"))
+    except ValueError as e:
+        ap.error("--confirm: %s" % e)
+    opts = {"confirmation": confirmation.to_dict(), "detection": args.detection, "checkpoint": args.checkpoint,
+            "hybrid": not args.raw,
+            "classifier": args.classifier, "policy_preset": args.policy_preset,
+            "compare_presets": list(args.compare_presets), "max_actions": args.max_actions,
             "max_time": args.max_time, "airport_budget": args.airport_budget,
             "min_support": args.min_support, "conf_thresh": args.conf_thresh,
             "models": {"learned": args.learned_model, "dqn": args.dqn_model}}
@@ -334,6 +563,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         replace_section(args.results_md, "## Experiments (thesis chapter 6)",
                         results_markdown(summary, command.strip(), opts, kept))
     print("[run_experiments] summary: %s" % os.path.join(out, "summary.json"))
-    for key, s in summary["configs"].items():
-        print("  %-55s found %s  acc %.2f  false %s" % (key, _fmt(s["people_found"]), s["accuracy"], _fmt(s["false_people"])))
+    for key, both in summary["configs"].items():
+        print("  %-58s any: found %s false %s | tracked: found %s false %s" % (
+            key, _fmt(both["any"]["people_found"]), _fmt(both["any"]["false_people"]),
+            _fmt(both["tracked"]["people_found"]), _fmt(both["tracked"]["false_people"])))
+    for goal, value, ok in goal_checks(summary):
+        print("  [%s] %s: %s" % ("met" if ok else "NOT met", goal, value))
     return 0

@@ -29,30 +29,55 @@ def mean_std(values: Sequence[float]) -> Dict[str, float]:
     return {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()), "max": float(v.max())}
 
 
-def actions_to_first(result: Dict[str, Any]) -> float:
-    """Actions executed before the first person was found (0 = already from the start pose); nan if none."""
-    firsts = list(result["first_found_action"].values())
+# Result keys of each detection definition (evaluation/episode.py EpisodeResult):
+# "any" = thesis Eq 6.2 (one detection >= 0.35), "tracked" = policy/confirmation.py.
+RULE_KEYS: Dict[str, Dict[str, str]] = {
+    "any": {"found": "found_ids", "first": "first_found_action", "false_people": "false_people",
+            "objects": "false_people_objects"},
+    "tracked": {"found": "confirmed_found_ids", "first": "first_confirmed_action",
+                "false_people": "confirmed_false_people", "objects": "confirmed_false_people_objects"},
+}
+
+
+def _keys(rule: str) -> Dict[str, str]:
+    if rule not in RULE_KEYS:
+        raise ValueError("rule must be one of %s, got %r" % (tuple(RULE_KEYS), rule))
+    return RULE_KEYS[rule]
+
+
+def actions_to_first(result: Dict[str, Any], rule: str = "any") -> float:
+    """Actions executed before the first person was found (0 = already from the start pose); nan if none.
+
+    ``rule`` "tracked": before the first person was *confirmed* (policy/confirmation.py).
+    """
+    firsts = list(result[_keys(rule)["first"]].values())
     return float(min(firsts)) if firsts else float("nan")
 
 
-def actions_to_max(result: Dict[str, Any]) -> float:
+def actions_to_max(result: Dict[str, Any], rule: str = "any") -> float:
     """Minimum number of actions needed to reach the run's maximum of people found (thesis 6.3)."""
-    firsts = list(result["first_found_action"].values())
+    firsts = list(result[_keys(rule)["first"]].values())
     return float(max(firsts)) if firsts else float("nan")
 
 
-def summarize_config(results: List[Dict[str, Any]]) -> Dict[str, Any]:
-    """Metrics of the runs of one (world, scenario, policy)."""
+def summarize_config(results: List[Dict[str, Any]], rule: str = "any") -> Dict[str, Any]:
+    """Metrics of the runs of one (world, scenario, policy) under one detection definition."""
     if not results:
         raise ValueError("no results")
+    keys = _keys(rule)
     n_true = int(results[0]["n_true_people"])
-    found = [int(r["people_found"]) for r in results]
-    fps = [int(r["false_people"]) for r in results]
-    firsts = [actions_to_first(r) for r in results]
+    found = [len(r[keys["found"]]) for r in results]
+    fps = [int(r[keys["false_people"]]) for r in results]
+    firsts = [actions_to_first(r, rule) for r in results]
     firsts = [f for f in firsts if not math.isnan(f)]
-    maxes = [actions_to_max(r) for r in results]
+    maxes = [actions_to_max(r, rule) for r in results]
     maxes = [m for m in maxes if not math.isnan(m)]
+    objects: Dict[str, int] = {}
+    for r in results:
+        for kind, n in (r.get(keys["objects"]) or {}).items():
+            objects[kind] = objects.get(kind, 0) + int(n)
     return {
+        "rule": rule,
         "runs": len(results),
         "n_true_people": n_true,
         "people_found": mean_std(found),
@@ -60,6 +85,8 @@ def summarize_config(results: List[Dict[str, Any]]) -> Dict[str, Any]:
         "accuracy": accuracy_eq_6_1(found, n_true, fps),
         "false_people": mean_std(fps),
         "runs_with_false_people": sum(1 for f in fps if f > 0),
+        "false_people_objects": objects,  # summed over the runs: obstacle kind next to each false person
+        "fraction_found": mean_std([f / float(n_true) for f in found]) if n_true else mean_std([]),
         "actions_total": mean_std([r["actions"] for r in results]),
         "actions_to_first_detection": mean_std(firsts),
         "actions_to_max_people": mean_std(maxes),

@@ -2,6 +2,8 @@
 
 ``DeterministicPolicy(scenario, config).decide(robot_pose, likely, undefined, detections)`` ->
 :class:`Decision`; execute ``Decision.goal``; ``observe(detections)`` -> :class:`RewardTerms`.
+When a detected person counts as confirmed: :class:`PersonTracker` with a
+:class:`ConfirmationConfig` (config/policy.yaml ``confirmation``).
 """
 from __future__ import annotations
 
@@ -11,6 +13,11 @@ from social_active_perception.policy.config import (
     PolicyConfig,
     config_from_mapping,
     load_policy_config,
+)
+from social_active_perception.policy.confirmation import (
+    ConfirmationConfig,
+    PersonTracker,
+    load_confirmation_config,
 )
 from social_active_perception.policy.deterministic import ClusterTable, Decision, DeterministicPolicy
 from social_active_perception.policy.memory import PointMemory
@@ -29,8 +36,10 @@ __all__ = [
     "Action",
     "ClusterResult",
     "ClusterTable",
+    "ConfirmationConfig",
     "Decision",
     "DeterministicPolicy",
+    "PersonTracker",
     "PointMemory",
     "PolicyConfig",
     "RewardTerms",
@@ -40,6 +49,7 @@ __all__ = [
     "config_from_mapping",
     "group_utility",
     "group_utility_piecewise",
+    "load_confirmation_config",
     "load_policy_config",
     "match_detections",
     "priorities_for",

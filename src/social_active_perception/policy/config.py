@@ -52,6 +52,12 @@ class PolicyConfig:
     ring_step: float = 0.5
     n_rings: int = 4
     scan_samples: int = 32
+    people_first: bool = False
+    people_first_scenarios: str = "DANGER"
+    people_approach_distance: float = 1.5
+    people_first_attempts: int = 2
+    people_first_min_confidence: float = 0.7
+    people_view_change: float = 0.785398163397
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -71,9 +77,16 @@ class PolicyConfig:
             if not getattr(self, name) > 0:
                 raise ValueError("%s must be > 0" % name)
         for name in ("min_group_distance", "association_radius", "match_radius", "approach_distance",
-                     "scan_distance", "personal_space_radius", "robot_radius", "ring_step"):
+                     "scan_distance", "personal_space_radius", "robot_radius", "ring_step",
+                     "people_approach_distance", "people_view_change"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
+
+    @property
+    def people_first_active(self) -> bool:
+        """``people_first`` applies to this config's scenario (``people_first_scenarios``, comma separated)."""
+        scenarios = [x.strip().upper() for x in self.people_first_scenarios.split(",") if x.strip()]
+        return bool(self.people_first) and self.scenario in scenarios
 
     @property
     def scenario_priorities(self) -> List[float]:
@@ -94,6 +107,8 @@ PRESET_OVERRIDES: Dict[str, Dict[str, Any]] = {
     "table_5_23": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": False},
     # Table 5.23 plus the map-aware goals of the future work (7.2).
     "social": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True},
+    # social plus, in DANGER, first approaching detected people not yet confirmed (policy/confirmation.py).
+    "social_confirm": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True, "people_first": True},
 }
 """What each named preset sets on top of the shared constants (config/policy.yaml ``presets``)."""
 
@@ -136,6 +151,7 @@ def config_from_mapping(values: Mapping[str, Any], overrides: Optional[Mapping[s
     coerced to the field type, so YAML ``1e-15`` (a string in YAML 1.1) is accepted.
     """
     values = dict(values)
+    values.pop("confirmation", None)  # policy/confirmation.py reads it (load_confirmation_config)
     overrides = dict(overrides or {})
     name = overrides.pop("preset", None) or values.pop("preset", None) or "thesis_examples"
     values.pop("preset", None)

@@ -19,6 +19,16 @@ number of its points whose ID is not in the memory list. A failed navigation als
 group visited unless ``mark_visited_on_failure`` is false (an unreachable group would otherwise
 be chosen again and again). IDs and the memory are shared by the LIKELY and UNDEFINED points.
 
+Beyond the thesis (``people_first``, preset ``social_confirm``): the policy keeps a
+:class:`~social_active_perception.policy.confirmation.PersonTracker` of the people it detected;
+in the scenarios of ``people_first_scenarios`` (DANGER) a detected person not yet confirmed by
+the tracked rule, detected now with confidence >= ``people_first_min_confidence`` and approached
+fewer than ``people_first_attempts`` times, is approached first (most confident first, then
+nearest; a feasible pose ``people_approach_distance`` from it, from a new viewing direction)
+instead of the Eq 5.18 argmax. The decision then has ``target_kind`` ``"PERSON"``, ``action`` GO LIKELY, the plain
+argmax in ``thesis_action`` and ``fallback`` "people_first"; the LIKELY points within
+``match_radius`` of the person enter the memory list like a chosen group's.
+
 All positions are in the global frame (``map``; ``odom`` works as long as every input uses it).
 """
 from __future__ import annotations
@@ -32,6 +42,7 @@ from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid
 from social_active_perception.policy import goals as goals_mod
 from social_active_perception.policy.clustering import cluster_points
 from social_active_perception.policy.config import PRESETS, PolicyConfig
+from social_active_perception.policy.confirmation import ConfirmationConfig, PersonTracker
 from social_active_perception.policy.memory import PointMemory, as_points
 from social_active_perception.policy.reward import RewardTerms, RewardTracker
 from social_active_perception.policy.utility import (
@@ -45,6 +56,7 @@ from social_active_perception.policy.utility import (
 
 LIKELY = "LIKELY"
 UNDEFINED = "UNDEFINED"
+PERSON = "PERSON"
 
 
 def _list(a: Optional[np.ndarray]) -> Any:
@@ -154,11 +166,13 @@ class DeterministicPolicy:
 
     ``scenario`` ("DANGER" / "DISCOVER") overrides ``config.scenario``; ``config`` defaults to the
     ``thesis_examples`` preset (see :func:`~social_active_perception.policy.config.load_policy_config`).
-    ``rng`` drives SCANNING; by default ``numpy.random.default_rng(config.seed)``.
+    ``rng`` drives SCANNING; by default ``numpy.random.default_rng(config.seed)``. ``confirmation``
+    is the tracked rule used by ``people_first`` (default: :class:`ConfirmationConfig` ``tracked``).
     """
 
     def __init__(self, scenario: Optional[str] = None, config: Optional[PolicyConfig] = None,
-                 rng: Optional[np.random.Generator] = None) -> None:
+                 rng: Optional[np.random.Generator] = None,
+                 confirmation: Optional[ConfirmationConfig] = None) -> None:
         cfg = config if config is not None else PRESETS["thesis_examples"]
         if scenario is not None:
             cfg = replace(cfg, scenario=scenario)
@@ -170,6 +184,12 @@ class DeterministicPolicy:
         self.nav: Optional[NavigableMap] = None
         self._previous_detections = np.empty((0, 2))
         self._pending: Optional[Decision] = None
+        self.confirmation = (replace(confirmation, rule="tracked") if confirmation
+                             else ConfirmationConfig(rule="tracked"))
+        self.tracker = PersonTracker(self.confirmation)
+        self._attempts: Dict[int, int] = {}
+        self._steps = 0
+        self._confidences = np.zeros(0)
 
     @property
     def scenario(self) -> str:
@@ -192,6 +212,10 @@ class DeterministicPolicy:
         self.reward.reset()
         self._previous_detections = np.empty((0, 2))
         self._pending = None
+        self.tracker.reset()
+        self._attempts = {}
+        self._steps = 0
+        self._confidences = np.zeros(0)
 
     # ------------------------------------------------------------------ decision
     def _table(self, kind: str, points: np.ndarray, ids: np.ndarray, robot_xy: np.ndarray) -> ClusterTable:
@@ -207,13 +231,16 @@ class DeterministicPolicy:
         return ClusterTable(kind, points, ids, res.labels, res.centroids, res.sizes, x, d, exp_term, log_term,
                             np.asarray(u, dtype=float), best)
 
-    def decide(self, robot_pose, likely_points, undefined_points, detections=None) -> Decision:
+    def decide(self, robot_pose, likely_points, undefined_points, detections=None, confidences=None,
+               time: Optional[float] = None) -> Decision:
         """Choose the next action (Algorithm 15 lines 2-12).
 
         ``robot_pose`` [x, y, yaw]; ``likely_points`` (N_L, 2) and ``undefined_points`` (N_U, 2)
         the classified laser points; ``detections`` (P, 2) the people detected now (the count
         before the action for the reward; None keeps the detections of the last :meth:`observe`).
-        All in the global frame. Raises ValueError on malformed or non-finite input.
+        All in the global frame. ``confidences`` (P,) of the detections (None: 1.0) and ``time``
+        (s, None: the decision count) feed the person tracker of ``people_first``. Raises
+        ValueError on malformed or non-finite input.
         """
         cfg = self.config
         robot = goals_mod.as_pose(robot_pose)
@@ -222,6 +249,7 @@ class DeterministicPolicy:
         if detections is not None:
             self._previous_detections = as_points(detections)
         people = self._previous_detections
+        confirmed = self._track(robot, detections, confidences, time)
 
         ids = self.memory.assign_ids(np.concatenate([likely, undefined], axis=0))
         t_l = self._table(LIKELY, likely, ids[:len(likely)], robot[:2])
@@ -230,20 +258,91 @@ class DeterministicPolicy:
                            scanning_utility(len(likely), len(undefined), cfg.epsilon)])
         thesis_action, weighted = choose_action(maxima[0], maxima[1], maxima[2], self.priorities)
 
-        action, kind, cluster, goal, fallback = self._execute_geometry(thesis_action, t_l, t_u, weighted,
-                                                                      robot, people)
-        table = t_l if kind == LIKELY else t_u if kind == UNDEFINED else None
-        if table is not None and cluster is not None:
-            centroid = table.centroids[cluster].copy()
+        person = self._people_first_goal(robot, confirmed) if cfg.people_first_active else None
+        if person is not None:
+            centroid, goal = person
+            action, kind, cluster, fallback = Action.GO_LIKELY, PERSON, None, "people_first"
             distance = float(np.hypot(*(centroid - robot[:2])))
-            target_ids = table.member_ids(cluster)
+            near = np.hypot(likely[:, 0] - centroid[0], likely[:, 1] - centroid[1]) <= cfg.match_radius
+            target_ids = ids[:len(likely)][near]
         else:
-            centroid, distance, target_ids = None, None, np.empty(0, dtype=np.int64)
+            action, kind, cluster, goal, fallback = self._execute_geometry(thesis_action, t_l, t_u, weighted,
+                                                                          robot, people)
+            table = t_l if kind == LIKELY else t_u if kind == UNDEFINED else None
+            if table is not None and cluster is not None:
+                centroid = table.centroids[cluster].copy()
+                distance = float(np.hypot(*(centroid - robot[:2])))
+                target_ids = table.member_ids(cluster)
+            else:
+                centroid, distance, target_ids = None, None, np.empty(0, dtype=np.int64)
         decision = Decision(cfg.scenario, action, thesis_action, self.priorities.copy(), maxima, weighted,
                             len(likely), len(undefined), len(people), t_l, t_u, robot, kind, cluster, centroid,
                             distance, target_ids, goal, fallback)
         self._pending = decision
         return decision
+
+    def _track(self, robot: np.ndarray, detections, confidences, time: Optional[float]) -> np.ndarray:
+        """Update the person tracker with this decision's detections -> (P,) confirmed flags."""
+        t = float(self._steps if time is None else time)
+        self._steps += 1
+        if detections is None:
+            self.tracker.last_assignment = np.zeros(0, dtype=np.int64)
+            return np.zeros(0, dtype=bool)
+        xy = as_points(detections)
+        conf = np.ones(len(xy)) if confidences is None else np.asarray(confidences, dtype=float).reshape(-1)
+        self._confidences = conf
+        return self.tracker.update(robot, xy, conf, t)
+
+    def _people_first_goal(self, robot: np.ndarray, confirmed: np.ndarray):
+        """(person xy, goal) of the most confident detected, unconfirmed, not over-attempted person; else None."""
+        cfg = self.config
+        tracks = self.tracker.last_assignment
+        if len(confirmed) == 0 or len(tracks) != len(confirmed):
+            return None
+        people = self._previous_detections
+        conf = self._confidences if len(self._confidences) == len(people) else np.ones(len(people))
+        dist = np.hypot(people[:, 0] - robot[0], people[:, 1] - robot[1])
+        order = np.lexsort((dist, -conf))  # most confident first, then nearest
+        for i in order.tolist():
+            tid = int(tracks[i])
+            if (confirmed[i] or conf[i] < cfg.people_first_min_confidence
+                    or self._attempts.get(tid, 0) >= cfg.people_first_attempts):
+                continue
+            target = people[i]
+            others = np.delete(people, i, axis=0)
+            if cfg.feasible_goals:
+                goal = self._new_viewpoint_goal(robot, target, others)
+            else:
+                goal = goals_mod.approach_goal(robot, target, cfg.people_approach_distance)
+            self._attempts[tid] = self._attempts.get(tid, 0) + 1  # an infeasible person counts as attempted
+            if goal is not None:
+                return target.copy(), goal
+        return None
+
+    def _new_viewpoint_goal(self, robot: np.ndarray, target: np.ndarray, others: np.ndarray) -> Optional[np.ndarray]:
+        """A feasible pose on the rings around ``target`` (facing it) that sees it from a new viewpoint.
+
+        Candidates at least the rule's ``min_baseline`` from the robot; among them the nearest
+        to the robot whose bearing from the target differs from the robot's by at least
+        ``people_view_change`` rad (an occluder on the current line of sight is not in the way
+        from there), else the nearest feasible one.
+        """
+        cfg = self.config
+        radii = cfg.people_approach_distance + cfg.ring_step * np.arange(max(cfg.n_rings, 1))
+        cand = goals_mod.ring_candidates(robot, target, radii, cfg.n_angles)
+        ok = goals_mod.feasible_mask(cand, robot[:2], self.nav, others, cfg.personal_space_radius)
+        dist = np.hypot(cand[:, 0] - robot[0], cand[:, 1] - robot[1])
+        ok &= dist >= self.confirmation.min_baseline
+        if not ok.any():
+            return None
+        now = np.arctan2(robot[1] - target[1], robot[0] - target[0])
+        bearing = np.arctan2(cand[:, 1] - target[1], cand[:, 0] - target[0])
+        change = np.abs(goals_mod.wrap_angle(bearing - now))
+        pool = ok & (change >= cfg.people_view_change)
+        if not pool.any():
+            pool = ok
+        idx = np.flatnonzero(pool)
+        return cand[idx[np.argmin(dist[idx])]].copy()
 
     def _execute_geometry(self, action: Action, t_l: ClusterTable, t_u: ClusterTable, weighted: np.ndarray,
                           robot: np.ndarray, people: np.ndarray):

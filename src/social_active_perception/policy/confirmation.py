@@ -1,0 +1,225 @@
+"""When is a detected person *confirmed*? The thesis rule and a tracked, multi-view rule (ROS-free).
+
+Thesis rule (``rule: any``): Algorithm 13 keeps the detector's people with confidence >= 35 %
+and Eq 6.2 counts a person as found when "detected at least one time during the test" - one
+detection above the threshold in one perception window is enough.
+
+Tracked rule (``rule: tracked``, beyond the thesis): the point of active perception is that the
+robot moves until an uncertain detection becomes certain (thesis 6.2 (5): "while getting closer
+the robot has to get more confident about the pole as a true negative"; 7.1: "free to navigate
+... to increase confidence about people, hence true positive, and to decrease confidence about
+false positive objects"). The people of every perception window (``map`` frame) are associated
+one to one (Hungarian, gate ``gate + max_speed * dt``) with tracks (position: the mean of the
+track's detections, or the last one with ``position: last``); a track is *confirmed* from
+the first snapshot at which all of these hold:
+
+* detected in at least ``min_snapshots`` windows (repeated detection);
+* the robot positions of those detections span at least ``min_baseline`` metres (seen from
+  different viewpoints - the robot moved);
+* the median confidence of those detections >= ``min_median_confidence`` (it stayed confident
+  from the new viewpoints instead of fading);
+* detected in at least ``min_hit_ratio`` of the windows in which its position was inside the
+  laser's field of view (+-``half_fov`` about the laser's heading, closer than ``view_range``;
+  occlusions are not modelled, so this is a lower bound for people behind others).
+
+Once confirmed, a track stays confirmed. Tracks are never deleted (a run is short).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Dict, List, Mapping, Optional
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.policy.memory import as_points
+
+RULES = ("any", "tracked")
+POSITIONS = ("mean", "last")  # a track's position: mean of its detections (static people) or the last one
+
+
+@dataclass(frozen=True)
+class ConfirmationConfig:
+    """Parameters of the confirmation rule (config/policy.yaml ``confirmation``); SI units."""
+
+    rule: str = "any"
+    gate: float = 0.35
+    max_speed: float = 0.0
+    min_snapshots: int = 2
+    min_baseline: float = 0.5
+    min_median_confidence: float = 0.7
+    min_hit_ratio: float = 0.5
+    half_fov: float = 1.80437970161
+    view_range: float = 8.0
+    laser_x: float = 0.202
+    position: str = "mean"
+
+    def __post_init__(self) -> None:
+        if self.rule not in RULES:
+            raise ValueError("confirmation rule must be one of %s, got %r" % (RULES, self.rule))
+        if self.position not in POSITIONS:
+            raise ValueError("position must be one of %s, got %r" % (POSITIONS, self.position))
+        if self.min_snapshots < 1:
+            raise ValueError("min_snapshots must be >= 1")
+        for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range"):
+            if not getattr(self, name) >= 0:
+                raise ValueError("%s must be >= 0" % name)
+        for name in ("min_median_confidence", "min_hit_ratio"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError("%s must be in [0, 1]" % name)
+
+    def to_dict(self) -> Dict[str, Any]:
+        return asdict(self)
+
+
+THESIS = ConfirmationConfig(rule="any")
+"""Eq 6.2 / Algorithm 13: one detection with confidence >= the detector threshold."""
+
+
+def confirmation_from_mapping(values: Optional[Mapping[str, Any]], overrides: Optional[Mapping[str, Any]] = None
+                              ) -> ConfirmationConfig:
+    """A config from the ``confirmation`` mapping of config/policy.yaml, then ``overrides``."""
+    merged: Dict[str, Any] = dict(values or {})
+    merged.update(dict(overrides or {}))
+    types = {f.name: f.type for f in fields(ConfirmationConfig)}
+    unknown = sorted(set(merged) - set(types))
+    if unknown:
+        raise ValueError("unknown confirmation parameter(s): %s" % ", ".join(unknown))
+    out: Dict[str, Any] = {}
+    for k, v in merged.items():
+        out[k] = int(v) if types[k] == "int" else float(v) if types[k] == "float" else str(v)
+    return ConfirmationConfig(**out)
+
+
+def load_confirmation_config(path: Optional[str] = None, overrides: Optional[Mapping[str, Any]] = None
+                             ) -> ConfirmationConfig:
+    """``confirmation`` of config/policy.yaml (or ``path``) with ``overrides`` (e.g. ``{"rule": "tracked"}``)."""
+    data = load_yaml(path or package_path("config", "policy.yaml")) or {}
+    return confirmation_from_mapping(data.get("confirmation"), overrides)
+
+
+@dataclass
+class Track:
+    """One person hypothesis in ``map``: its detections (snapshot index, confidence, robot xy)."""
+
+    track_id: int
+    xy: np.ndarray
+    last_time: float
+    hit_snapshots: List[int] = field(default_factory=list)
+    confidences: List[float] = field(default_factory=list)
+    robot_xy: List[np.ndarray] = field(default_factory=list)
+    in_view: int = 0  # windows in which it was detected or inside the field of view
+    confirmed_at: Optional[int] = None  # snapshot index of the confirmation
+
+    @property
+    def hits(self) -> int:
+        return len(self.hit_snapshots)
+
+    def baseline(self) -> float:
+        """Largest distance between two robot positions the track was detected from (m)."""
+        if len(self.robot_xy) < 2:
+            return 0.0
+        r = np.asarray(self.robot_xy)
+        d = np.hypot(r[:, None, 0] - r[None, :, 0], r[:, None, 1] - r[None, :, 1])
+        return float(d.max())
+
+    def hit_ratio(self) -> float:
+        return self.hits / float(max(1, self.in_view))
+
+
+def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.ndarray:
+    """(N,) bool: points ``xy`` (map) inside the laser's angular field and range (no occlusion)."""
+    x, y, yaw = (float(v) for v in robot_pose)
+    lx, ly = x + cfg.laser_x * np.cos(yaw), y + cfg.laser_x * np.sin(yaw)
+    p = np.asarray(xy, dtype=float).reshape(-1, 2)
+    dx, dy = p[:, 0] - lx, p[:, 1] - ly
+    bearing = np.arctan2(dy, dx) - yaw
+    bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+    return (np.abs(bearing) <= cfg.half_fov) & (np.hypot(dx, dy) <= cfg.view_range)
+
+
+class PersonTracker:
+    """Applies a :class:`ConfirmationConfig` to successive perception snapshots.
+
+    ``update(robot_pose, people, confidence, time)`` -> (P,) bool: which of this snapshot's
+    people belong to a confirmed person (with ``rule: any`` every one of them).
+    """
+
+    def __init__(self, config: Optional[ConfirmationConfig] = None) -> None:
+        self.config = config or THESIS
+        self.reset()
+
+    def reset(self) -> None:
+        self.tracks: List[Track] = []
+        self.n_snapshots = 0
+        self.last_assignment = np.zeros(0, dtype=np.int64)  # track index of each person of the last update
+
+    def _is_confirmed(self, t: Track) -> bool:
+        c = self.config
+        return (t.hits >= c.min_snapshots and t.baseline() >= c.min_baseline
+                and float(np.median(t.confidences)) >= c.min_median_confidence
+                and t.hit_ratio() >= c.min_hit_ratio)
+
+    def update(self, robot_pose, people, confidence, time: float) -> np.ndarray:
+        cfg = self.config
+        robot = np.asarray(robot_pose, dtype=float).reshape(3)
+        xy = as_points(people)
+        conf = np.asarray(confidence, dtype=float).reshape(-1)
+        if len(conf) != len(xy):
+            raise ValueError("%d people but %d confidences" % (len(xy), len(conf)))
+        k = self.n_snapshots
+        self.n_snapshots += 1
+        assigned = np.full(len(xy), -1, dtype=np.int64)
+        if self.tracks and len(xy):
+            # the gate grows with the time since each track was last seen (walking people)
+            txy = np.asarray([t.xy for t in self.tracks])
+            dt = np.asarray([max(0.0, time - t.last_time) for t in self.tracks])
+            gate = cfg.gate + cfg.max_speed * dt
+            d = np.hypot(xy[:, None, 0] - txy[None, :, 0], xy[:, None, 1] - txy[None, :, 1])
+            scaled = d / np.maximum(gate[None, :], 1e-9)  # <= 1 inside each track's own gate
+            ia, ib = _assign_scaled(scaled)
+            assigned[ia] = ib
+        for i in np.flatnonzero(assigned < 0):
+            self.tracks.append(Track(len(self.tracks), xy[i].copy(), float(time)))
+            assigned[i] = len(self.tracks) - 1
+        hit = set(assigned.tolist())
+        if self.tracks:
+            view = in_field_of_view(robot, np.asarray([t.xy for t in self.tracks]), cfg)
+            for j, t in enumerate(self.tracks):
+                if j in hit or view[j]:
+                    t.in_view += 1
+        out = np.zeros(len(xy), dtype=bool)
+        for i, j in enumerate(assigned.tolist()):
+            t = self.tracks[j]
+            n = t.hits
+            t.xy = xy[i].copy() if cfg.position == "last" else (t.xy * n + xy[i]) / (n + 1) if n else xy[i].copy()
+            t.last_time = float(time)
+            t.hit_snapshots.append(k)
+            t.confidences.append(float(conf[i]))
+            t.robot_xy.append(robot[:2].copy())
+        for j in hit:
+            t = self.tracks[j]
+            if t.confirmed_at is None and (cfg.rule == "any" or self._is_confirmed(t)):
+                t.confirmed_at = k
+        for i, j in enumerate(assigned.tolist()):
+            out[i] = self.tracks[j].confirmed_at is not None
+        self.last_assignment = assigned
+        return out
+
+    def confirmed_tracks(self) -> List[Track]:
+        return [t for t in self.tracks if t.confirmed_at is not None]
+
+
+def _assign_scaled(scaled: np.ndarray):
+    """One-to-one assignment of rows to columns where ``scaled <= 1`` (cardinality first, then cost)."""
+    n, m = scaled.shape
+    if n == 0 or m == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    # like memory.gated_assignment, but the gate differs per column (per track), so costs are pre-scaled
+    gate = scaled <= 1.0
+    big = (min(n, m) + 1) * 2.0
+    cost = np.where(gate, scaled, big)
+    r, c = linear_sum_assignment(cost)
+    keep = gate[r, c]
+    return r[keep].astype(np.int64), c[keep].astype(np.int64)

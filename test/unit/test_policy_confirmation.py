@@ -1,0 +1,186 @@
+"""Confirmation rules (policy/confirmation.py) and the people-first option of the policy."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.policy import PRESETS, Action, DeterministicPolicy
+from social_active_perception.policy.confirmation import (
+    THESIS,
+    ConfirmationConfig,
+    PersonTracker,
+    confirmation_from_mapping,
+    in_field_of_view,
+    load_confirmation_config,
+)
+
+TRACKED = ConfirmationConfig(rule="tracked")
+PERSON = np.array([[3.0, 0.0]])
+
+
+def test_thesis_rule_confirms_every_detection_at_once():
+    # Algorithm 13 / Eq 6.2: one detection with confidence >= the detector threshold is a person
+    t = PersonTracker(THESIS)
+    assert t.update([0, 0, 0], PERSON, [0.36], 0.0).tolist() == [True]
+    assert t.tracks[0].confirmed_at == 0
+
+
+def test_tracked_rule_needs_a_second_viewpoint():
+    t = PersonTracker(TRACKED)
+    assert t.update([0, 0, 0], PERSON, [0.9], 0.0).tolist() == [False]  # one window
+    assert t.update([0.0, 0.4, 0.0], PERSON, [0.9], 1.0).tolist() == [False]  # moved 0.4 < 0.5 m
+    assert t.update([1.0, 0.0, 0.0], PERSON, [0.9], 2.0).tolist() == [True]  # 1.0 m baseline
+    assert t.tracks[0].confirmed_at == 2 and t.tracks[0].baseline() == pytest.approx(math.hypot(1.0, 0.4))
+    # once confirmed it stays confirmed, even from the same place
+    assert t.update([1.0, 0.0, 0.0], PERSON, [0.9], 3.0).tolist() == [True]
+
+
+def test_staring_from_one_pose_never_confirms():
+    t = PersonTracker(TRACKED)
+    for k in range(10):
+        assert not t.update([0, 0, 0], PERSON, [0.99], float(k)).any()
+    assert len(t.tracks) == 1 and t.tracks[0].hits == 10
+
+
+def test_a_low_median_confidence_is_a_true_negative():
+    # a pole detected at 0.6 from every viewpoint (thesis 6.2 (5)) is never confirmed
+    t = PersonTracker(TRACKED)
+    for k in range(6):
+        assert not t.update([0.5 * k, 0, 0], PERSON, [0.6], float(k)).any()
+    # medians 0.6, 0.6 (0.6, 0.6, 0.9), then 0.75 (0.6, 0.6, 0.9, 0.9) >= 0.7: confirmed at the 4th window
+    t = PersonTracker(TRACKED)
+    out = [bool(t.update([0.5 * k, 0, 0], PERSON, [c], float(k))[0]) for k, c in enumerate([0.6, 0.6, 0.9, 0.9])]
+    assert out == [False, False, False, True]
+
+
+def test_hit_ratio_counts_windows_in_view():
+    # in view in 4 windows, detected in the 1st and the 4th: ratio 2/4
+    cfg = replace(TRACKED, min_hit_ratio=0.5)
+    t = PersonTracker(cfg)
+    poses = [[0, 0, 0], [0.2, 0, 0], [0.4, 0, 0], [1.0, 0, 0]]
+    dets = [PERSON, np.zeros((0, 2)), np.zeros((0, 2)), PERSON]
+    out = [t.update(p, d, [0.9] * len(d), float(k)) for k, (p, d) in enumerate(zip(poses, dets))]
+    assert out[3].tolist() == [True] and t.tracks[0].hit_ratio() == pytest.approx(0.5)
+    t = PersonTracker(replace(TRACKED, min_hit_ratio=0.6))
+    out = [t.update(p, d, [0.9] * len(d), float(k)) for k, (p, d) in enumerate(zip(poses, dets))]
+    assert out[3].tolist() == [False]
+    # windows facing away do not count against it
+    t = PersonTracker(replace(TRACKED, min_hit_ratio=0.6))
+    poses = [[0, 0, 0], [0.2, 0, math.pi], [0.4, 0, math.pi], [1.0, 0, 0]]
+    out = [t.update(p, d, [0.9] * len(d), float(k)) for k, (p, d) in enumerate(zip(poses, dets))]
+    assert out[3].tolist() == [True] and t.tracks[0].in_view == 2
+
+
+def test_field_of_view_geometry():
+    cfg = TRACKED  # +-1.804 rad, 8 m, laser 0.202 m ahead
+    pts = np.array([[2.0, 0.0], [-2.0, 0.0], [8.5, 0.0], [0.0, 2.0], [7.9, 0.0]])
+    assert in_field_of_view([0, 0, 0], pts, cfg).tolist() == [True, False, False, True, True]
+    # rotated robot: the point behind becomes ahead
+    assert in_field_of_view([0, 0, math.pi], pts[:2], cfg).tolist() == [False, True]
+
+
+def test_two_close_people_keep_two_tracks_one_to_one():
+    t = PersonTracker(TRACKED)
+    two = np.array([[3.0, 0.0], [3.0, 0.3]])
+    for k, x in enumerate([0.0, 1.0]):
+        out = t.update([x, 0, 0], two, [0.9, 0.9], float(k))
+    assert len(t.tracks) == 2 and out.tolist() == [True, True]
+
+
+def test_gate_grows_with_time_only_with_max_speed():
+    moved = np.array([[4.0, 0.0]])
+    t = PersonTracker(TRACKED)  # max_speed 0: 1 m away after 2 s is another track
+    t.update([0, 0, 0], PERSON, [0.9], 0.0)
+    t.update([0, 0, 0], moved, [0.9], 2.0)
+    assert len(t.tracks) == 2
+    t = PersonTracker(replace(TRACKED, max_speed=0.5))  # gate 0.35 + 0.5 * 2 = 1.35 m
+    t.update([0, 0, 0], PERSON, [0.9], 0.0)
+    t.update([0, 0, 0], moved, [0.9], 2.0)
+    assert len(t.tracks) == 1 and t.tracks[0].hits == 2
+
+
+def test_track_position_mean_or_last():
+    t = PersonTracker(TRACKED)
+    t.update([0, 0, 0], [[3.0, 0.0]], [0.9], 0.0)
+    t.update([0, 0, 0], [[3.2, 0.0]], [0.9], 1.0)
+    assert t.tracks[0].xy.tolist() == pytest.approx([3.1, 0.0])
+    t = PersonTracker(replace(TRACKED, position="last"))
+    t.update([0, 0, 0], [[3.0, 0.0]], [0.9], 0.0)
+    t.update([0, 0, 0], [[3.2, 0.0]], [0.9], 1.0)
+    assert t.tracks[0].xy.tolist() == pytest.approx([3.2, 0.0])
+
+
+def test_config_yaml_matches_the_code_and_rejects_bad_values():
+    raw = load_yaml(package_path("config", "policy.yaml"))["confirmation"]
+    assert load_confirmation_config() == ConfirmationConfig(**raw) == ConfirmationConfig(rule="tracked")
+    assert load_confirmation_config(overrides={"rule": "any"}).rule == "any"
+    with pytest.raises(ValueError):
+        confirmation_from_mapping({"rule": "sometimes"})
+    with pytest.raises(ValueError):
+        confirmation_from_mapping({"min_snapshot": 2})  # typo
+    with pytest.raises(ValueError):
+        ConfirmationConfig(min_hit_ratio=1.5)
+    with pytest.raises(ValueError):
+        PersonTracker(TRACKED).update([0, 0, 0], PERSON, [0.9, 0.8], 0.0)
+
+
+# ---------------------------------------------------------------------------- people_first
+def _scene():
+    rng = np.random.default_rng(0)
+    likely = np.array([3.0, 0.1]) + rng.normal(0, 0.05, (6, 2))  # legs near the person
+    undefined = np.array([-3.0, 0.0]) + rng.normal(0, 0.05, (40, 2))  # a big UNDEFINED group
+    return likely, undefined
+
+
+def test_people_first_approaches_an_unconfirmed_person_in_danger_only():
+    likely, undefined = _scene()
+    cfg = replace(PRESETS["social_confirm"], feasible_goals=False)
+    robot = np.array([0.0, 0.0, 0.0])
+    danger = DeterministicPolicy("DANGER", cfg)
+    d = danger.decide(robot, likely, undefined, PERSON, [0.8], 0.0)
+    assert d.target_kind == "PERSON" and d.action == Action.GO_LIKELY and d.fallback == "people_first"
+    assert d.thesis_action == Action.GO_UNDEFINED  # Eq 5.18 argmax: the 40-point group wins
+    assert float(np.hypot(*(d.goal[:2] - PERSON[0]))) == pytest.approx(cfg.people_approach_distance)
+    assert len(d.target_ids) == 6  # the LIKELY points on the person enter the memory list
+    discover = DeterministicPolicy("DISCOVER", cfg)
+    d2 = discover.decide(robot, likely, undefined, PERSON, [0.8], 0.0)
+    assert d2.target_kind == "UNDEFINED" and d2.action == d2.thesis_action == Action.GO_UNDEFINED
+    # the thesis presets never do it
+    d3 = DeterministicPolicy("DANGER", PRESETS["social"]).decide(robot, likely, undefined, PERSON, [0.8], 0.0)
+    assert d3.target_kind != "PERSON" and d3.action == d3.thesis_action
+
+
+def test_people_first_gives_up_after_its_attempts_and_skips_confirmed_people():
+    likely, undefined = _scene()
+    cfg = replace(PRESETS["social_confirm"], feasible_goals=False, people_first_attempts=2)
+    p = DeterministicPolicy("DANGER", cfg)
+    robot = np.array([0.0, 0.0, 0.0])
+    kinds = [p.decide(robot, likely, undefined, PERSON, [0.8], float(k)).target_kind for k in range(3)]
+    assert kinds == ["PERSON", "PERSON", "UNDEFINED"]  # staring never confirms; 2 attempts, then Eq 5.18
+    q = DeterministicPolicy("DANGER", cfg)
+    q.decide(robot, likely, undefined, PERSON, [0.9], 0.0)
+    d = q.decide(np.array([1.5, 0.0, 0.0]), likely, undefined, PERSON, [0.9], 1.0)  # confirmed now (1.5 m)
+    assert d.target_kind != "PERSON"
+
+
+def test_people_first_feasible_goal_is_a_new_viewpoint():
+    from social_active_perception.navigation.grid import OccupancyGrid
+
+    likely, undefined = _scene()
+    grid = OccupancyGrid(np.zeros((200, 200), dtype=np.int8), 0.05, (-5.0, -5.0))
+    p = DeterministicPolicy("DANGER", PRESETS["social_confirm"])
+    p.set_map(grid)
+    robot = np.array([0.0, 0.0, 0.0])
+    d = p.decide(robot, likely, undefined, PERSON, [0.8], 0.0)
+    assert d.target_kind == "PERSON"
+    goal = d.goal
+    bearing_now = math.atan2(robot[1] - PERSON[0, 1], robot[0] - PERSON[0, 0])
+    bearing_goal = math.atan2(goal[1] - PERSON[0, 1], goal[0] - PERSON[0, 0])
+    change = abs((bearing_goal - bearing_now + math.pi) % (2 * math.pi) - math.pi)
+    assert change >= PRESETS["social_confirm"].people_view_change - 1e-9
+    assert float(np.hypot(*(goal[:2] - robot[:2]))) >= TRACKED.min_baseline
+    assert float(np.hypot(*(goal[:2] - PERSON[0]))) >= PRESETS["social_confirm"].personal_space_radius
