@@ -9,7 +9,10 @@ import os
 import numpy as np
 import pytest
 import yaml
-from test_leg_classifier import ANGLE_INC, ANGLE_MIN, RANGE_MAX, RANGE_MIN, render
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from test_leg_classifier import ANGLE_INC, ANGLE_MIN, N_BEAMS, RANGE_MAX, RANGE_MIN, render
 
 from social_active_perception.perception import leg_classifier as lc
 
@@ -218,3 +221,86 @@ def test_all_fits_with_smoothing_handle_bad_ranges():
         assert np.all(out.labels[~lc.valid_mask(r, RANGE_MIN, RANGE_MAX)] == lc.LABEL_NONE)
         assert np.all(out.group_size >= 2)
         np.testing.assert_array_equal(np.isfinite(out.points[:, 0]), lc.valid_mask(r, RANGE_MIN, RANGE_MAX))
+
+
+# ---------------------------------------------------------------- pinned outputs on analytic scenes
+def _median_per_window_size(r, valid, inc, sm):
+    """Reference median: one np.median per half-window size h (the filter's definition, loop over sizes)."""
+    rv = np.where(valid, r, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = np.floor(sm.extent / (2.0 * rv * abs(inc)))
+    h = np.where(valid & np.isfinite(h), np.minimum(h, sm.max_half_window), 0).astype(int)
+    out = np.array(r, dtype=float)
+    padded = np.pad(rv, sm.max_half_window, mode="edge")
+    for k in range(1, sm.max_half_window + 1):  # loop over window sizes, not beams
+        sel = np.flatnonzero(h == k)
+        idx = sel[:, None] + sm.max_half_window + np.arange(-k, k + 1)[None, :]
+        out[sel] = np.median(padded[idx], axis=1)
+    return out
+
+
+def test_denoised_and_approach_pin_a_ring_arc_and_a_far_leg():
+    # Two objects the median leaves exactly as they are, so the fits are pure geometry:
+    # - beams 100..159 at exactly 2 m: an arc of the circle of radius 2 m round the laser (a window
+    #   of constant ranges has that range as its median; h = 4 at 2 m, 60 beams >> h + 1);
+    # - a leg (r = mu_r = 0.0666 m) at 9.5 m centred on beam 400: h = floor(0.1 / (2 * 9.5 * inc)) = 0,
+    #   so no smoothing; it subtends +-asin(0.0666 / 9.5) = +-0.0070 rad, i.e. beams 399..401.
+    ranges = np.full(N_BEAMS, np.inf)
+    ranges[100:160] = 2.0
+    a400 = ANGLE_MIN + 400 * ANGLE_INC
+    leg = render(circles=[(9.5 * math.cos(a400), 9.5 * math.sin(a400), 0.0666)])
+    assert np.flatnonzero(np.isfinite(leg)).tolist() == [399, 400, 401]
+    ranges[399:402] = leg[399:402]
+    t = lc.PRESETS["denoised"].template
+    peak = t.norm_factor / (t.sigma_r * math.sqrt(2.0 * math.pi))  # Eq 4.5 at r = mu_r
+    for preset, leg_label in (("denoised", lc.LABEL_LIKELY), ("approach", lc.LABEL_UNDEFINED)):  # 3 < 8 points
+        out = classify(ranges, preset)
+        assert out.group_start.tolist() == [100, 399] and out.group_end.tolist() == [159, 401]
+        assert out.group_size.tolist() == [60, 3]
+        assert out.radii[0] == pytest.approx(2.0, abs=1e-9)
+        np.testing.assert_allclose(out.centers[0], [0.0, 0.0], atol=1e-9)
+        assert out.radii[1] == pytest.approx(0.0666, abs=1e-6)
+        np.testing.assert_allclose(out.centers[1], [9.5 * math.cos(a400), 9.5 * math.sin(a400)], atol=1e-6)
+        assert out.group_labels.tolist() == [lc.LABEL_REJECTED, leg_label]
+        assert out.scores[1] == pytest.approx(peak, rel=1e-6)
+        assert out.scores[0] == pytest.approx(lc.template_score(np.array([2.0]), t)[0], rel=1e-6)
+        assert np.all(out.labels[100:160] == lc.LABEL_REJECTED) and np.all(out.labels[399:402] == leg_label)
+        kept = out.likely_ranges if leg_label == lc.LABEL_LIKELY else out.undefined_ranges
+        np.testing.assert_array_equal(kept[399:402], leg[399:402].astype(np.float32))
+        assert np.isinf(np.delete(kept, [399, 400, 401])).all()
+
+
+def test_denoised_fit_of_a_noiseless_leg_at_2_m_without_smoothing_is_the_circle():
+    # The preset's grouping + geometric fit on the 12 exact points of a 0.0666 m leg at 2 m (the
+    # median alone moves the edge beams, see test_noiseless_leg_at_1_m_and_4_m).
+    scan = render(circles=[(2.0, 0.3, 0.0666)])
+    p = dataclasses.replace(lc.PRESETS["denoised"], smoothing=lc.SmoothingParams())
+    out = lc.classify_scan(scan, ANGLE_MIN, ANGLE_INC, RANGE_MIN, RANGE_MAX, p)
+    assert out.group_size.tolist() == [np.isfinite(scan).sum()] and out.group_size[0] >= 10
+    assert out.radii[0] == pytest.approx(0.0666, abs=1e-6)
+    np.testing.assert_allclose(out.centers[0], [2.0, 0.3], atol=1e-6)
+    assert out.group_labels.tolist() == [lc.LABEL_LIKELY]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arrays(np.float64, 80, elements=st.one_of(st.floats(0.0, 12.0), st.sampled_from([np.inf, np.nan, 0.0]))),
+    st.floats(0.0, 0.4),
+    st.integers(0, 10),
+)
+def test_one_pass_median_equals_the_per_window_size_median(r, extent, max_half):
+    sm = lc.SmoothingParams(mode="median", extent=extent, max_half_window=max_half)
+    valid = lc.valid_mask(r, RANGE_MIN, RANGE_MAX)
+    np.testing.assert_array_equal(lc.median_smooth(r, valid, ANGLE_INC, sm), _median_per_window_size(r, valid, ANGLE_INC, sm))
+
+
+def test_geometric_and_least_squares_fits_do_not_need_sorted_group_ids():
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(40, 2))
+    gid = np.repeat(np.arange(5), 8)
+    perm = rng.permutation(40)
+    for fit in (lc.circle_geometric, lc.circle_least_squares):
+        c, r = fit(pts, gid, 5)
+        c2, r2 = fit(pts[perm], gid[perm], 5)
+        np.testing.assert_allclose(r2, r, rtol=1e-9)
+        np.testing.assert_allclose(c2, c, rtol=1e-9, atol=1e-12)

@@ -37,6 +37,7 @@ fit + ``likely_min_points`` 8: the LIKELY share rises as the robot approaches, m
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
@@ -224,9 +225,13 @@ def beam_angles(angle_min: float, angle_increment: float, n: int) -> np.ndarray:
 
 def valid_mask(ranges: np.ndarray, range_min: float, range_max: float) -> np.ndarray:
     """Physical measurements (Alg 9): finite, non-zero and within [range_min, range_max]."""
-    r = np.asarray(ranges, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        return np.isfinite(r) & (r != 0.0) & (r >= range_min) & (r <= range_max)
+        return _valid(np.asarray(ranges, dtype=np.float64), range_min, range_max)
+
+
+def _valid(r: np.ndarray, range_min: float, range_max: float) -> np.ndarray:
+    """:func:`valid_mask` of a float64 array, without its ``np.errstate`` (the caller's)."""
+    return np.isfinite(r) & (r != 0.0) & (r >= range_min) & (r <= range_max)
 
 
 def polar_to_cartesian(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
@@ -237,10 +242,14 @@ def polar_to_cartesian(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 def template_score(radius: np.ndarray, template: TemplateParams) -> np.ndarray:
     """Eq 4.5: NORM_FACTOR * N(radius; mu_r, sigma_r) (inf radius -> 0)."""
-    r = np.asarray(radius, dtype=np.float64)
-    s = template.sigma_r
     with np.errstate(invalid="ignore", over="ignore"):
-        out = template.norm_factor / (s * math.sqrt(2.0 * math.pi)) * np.exp(-((r - template.mu_r) ** 2) / (2.0 * s * s))
+        return _template_score(np.asarray(radius, dtype=np.float64), template)
+
+
+def _template_score(r: np.ndarray, template: TemplateParams) -> np.ndarray:
+    """:func:`template_score` without its ``np.errstate`` (the caller's)."""
+    s = template.sigma_r
+    out = template.norm_factor / (s * math.sqrt(2.0 * math.pi)) * np.exp(-((r - template.mu_r) ** 2) / (2.0 * s * s))
     return np.where(np.isfinite(r), out, 0.0)
 
 
@@ -252,17 +261,21 @@ def assign_class(radius: np.ndarray, template: TemplateParams, sizes: Optional[n
     narrowed by ``sqrt(min(1, n / F))``, was measured and dropped: the simulator's lab people have
     legs of exactly mu_r, so their far fits stay LIKELY: 79 % at 5 m for F = 8..16.)
     """
-    r = np.asarray(radius, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        dev = np.abs(r - template.mu_r)
-    dev = np.where(np.isfinite(dev), dev, np.inf)
-    out = np.full(r.shape, LABEL_REJECTED, dtype=np.int8)
-    out[dev <= template.undefined_sigmas * template.sigma_r] = LABEL_UNDEFINED
+        return _assign_class(np.asarray(radius, dtype=np.float64), template, sizes)
+
+
+def _assign_class(r: np.ndarray, template: TemplateParams, sizes: Optional[np.ndarray] = None) -> np.ndarray:
+    """:func:`assign_class` without its ``np.errstate`` (the caller's).
+
+    A NaN or inf deviation compares False with both thresholds: REJECTED.
+    """
+    dev = np.abs(r - template.mu_r)
     likely = dev <= template.likely_sigmas * template.sigma_r
     if sizes is not None and template.likely_min_points > 0:
         likely &= np.asarray(sizes).reshape(r.shape) >= template.likely_min_points
-    out[likely] = LABEL_LIKELY
-    return out
+    out = np.where(dev <= template.undefined_sigmas * template.sigma_r, LABEL_UNDEFINED, LABEL_REJECTED)
+    return np.where(likely, LABEL_LIKELY, out).astype(np.int8)
 
 
 def median_smooth(ranges: np.ndarray, valid: np.ndarray, angle_increment: float, params: SmoothingParams) -> np.ndarray:
@@ -270,27 +283,54 @@ def median_smooth(ranges: np.ndarray, valid: np.ndarray, angle_increment: float,
 
     Only valid beams are changed; invalid beams count as ``+inf`` inside a window, so a beam whose
     window is mostly invalid becomes ``inf`` (invalid). The scan ends are padded with the edge
-    value. Vectorised: one pass per half-window size (at most ``max_half_window``), none per beam.
+    value. Vectorised in one pass over all beams: every beam with ``h >= 1`` gets the scan's widest
+    window ``2 k + 1`` (``k = max h``; a strided view of the padded ranges) with the slots outside
+    its own half-width ``h`` set to as many ``-inf`` on the left as ``+inf`` on the right, which
+    leaves the middle of the sorted row equal to the median of its ``2 h + 1`` beams (exactly the
+    per-window median: measured 2x faster than one ``np.partition`` per window size).
     """
-    r = np.asarray(ranges, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _median_smooth(np.asarray(ranges, dtype=np.float64), valid, angle_increment, params)
+
+
+def _median_smooth(r: np.ndarray, valid: np.ndarray, angle_increment: float, params: SmoothingParams) -> np.ndarray:
+    """:func:`median_smooth` without its ``np.errstate`` (the caller holds one)."""
     out = r.copy()
     if params.mode == "none" or params.max_half_window <= 0 or r.size < 3 or not valid.any():
         return out
     rv = np.where(valid, r, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h = np.floor(params.extent / (2.0 * rv * abs(angle_increment)))
+    h = np.floor(params.extent / (2.0 * rv * abs(angle_increment)))
     h = np.where(valid & np.isfinite(h), np.minimum(h, params.max_half_window), 0).astype(np.int64)
-    k_max = int(h.max())
-    if k_max == 0:
+    k = int(h.max())
+    if k == 0:
         return out
-    padded = np.pad(rv, k_max, mode="edge")
-    for k in range(1, k_max + 1):  # loop over window sizes, not beams
-        sel = np.flatnonzero(h == k)
-        if sel.size == 0:
-            continue
-        windows = padded[sel[:, None] + (k_max - k) + np.arange(2 * k + 1)[None, :]]
-        out[sel] = np.partition(windows, k, axis=1)[:, k]
+    n = r.size
+    padded = np.empty(n + 2 * k)
+    padded[:k] = rv[0]
+    padded[k:k + n] = rv
+    padded[k + n:] = rv[-1]
+    sel = np.flatnonzero(h)  # beams with h = 0 are left alone
+    hs = h[sel]
+    step = padded.strides[0]
+    # Row i: the 2k+1 beams around selected beam i (a strided view of padded, copied by [sel]).
+    windows = np.ndarray((n, 2 * k + 1), dtype=np.float64, buffer=padded, strides=(step, step))[sel]
+    if int(hs.min()) < k:  # beams with a narrower window: as many -inf on the left as +inf on the right
+        mask, fill = _median_mask(k)
+        np.copyto(windows, fill, where=mask[hs])
+    windows.sort(axis=1)  # (np.partition per row is slower than a sort for rows over ~11 values)
+    out[sel] = windows[:, k]
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _median_mask(k: int) -> tuple:
+    """([k+1, 2k+1] mask of the window slots outside half-width h (row h), fill row -inf | +inf)."""
+    offset = np.arange(-k, k + 1)
+    mask = np.abs(offset)[None, :] > np.arange(k + 1)[:, None]
+    fill = np.where(offset < 0, -np.inf, np.inf)
+    mask.flags.writeable = False
+    fill.flags.writeable = False
+    return mask, fill
 
 
 def circle_thesis(p1: np.ndarray, pc: np.ndarray, p2: np.ndarray) -> tuple:
@@ -324,32 +364,64 @@ def circle_circumcircle(p1: np.ndarray, pc: np.ndarray, p2: np.ndarray) -> tuple
     return np.stack([ux, uy], axis=-1), r
 
 
+def _sum_rows(idx: np.ndarray, cols: np.ndarray, n_groups: int) -> np.ndarray:
+    """Per-group sums of the k rows of ``cols`` [k, N] -> [k, G] in one ``np.bincount``.
+
+    ``idx`` is :func:`_row_bins`' ``row * G + group`` array (at least k rows); each bin is summed in
+    point order, as a bincount per column is (the same result to the bit). (``np.add.reduceat`` over
+    the groups' segments is faster but sums pairwise: the geometric fit of near-straight groups
+    (walls, radii of metres) then moves by up to 4 mm. Point-major [N, k] weights make the bincount
+    itself faster, but the strided per-point arithmetic costs more than that saves.)
+    """
+    k, n = cols.shape
+    return np.bincount(idx[:k * n], weights=cols.ravel(), minlength=k * n_groups).reshape(k, n_groups)
+
+
+def _row_bins(group_id: np.ndarray, n_groups: int, rows: int) -> np.ndarray:
+    """Bins ``row * G + group`` of ``rows`` rows of per-point terms, for :func:`_sum_rows`."""
+    return (group_id[None, :] + n_groups * np.arange(rows)[:, None]).ravel()
+
+
 def circle_least_squares(points: np.ndarray, group_id: np.ndarray, n_groups: int) -> tuple:
     """Algebraic (Kasa) least-squares circle per group, vectorised with bincount sums."""
-    x, y = points[:, 0], points[:, 1]
+    xy = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
+    gid = np.asarray(group_id, dtype=np.int64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        c, r = _kasa(xy, gid, n_groups, _row_bins(gid, n_groups, 7), _group_counts(gid, n_groups))
+    return c.T, r
 
-    def sums(*cols: np.ndarray) -> np.ndarray:  # per-group sums of several columns in one bincount
-        k = len(cols)
-        idx = (group_id[:, None] * k + np.arange(k)[None, :]).ravel()
-        return np.bincount(idx, weights=np.stack(cols, axis=1).ravel(), minlength=k * n_groups).reshape(n_groups, k)
 
-    s0 = sums(np.ones_like(x), x, y)
-    n = s0[:, 0]
-    # Centre the data per group for conditioning.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mx, my = s0[:, 1] / n, s0[:, 2] / n
-    u, v = x - mx[group_id], y - my[group_id]
-    uu, vv = u * u, v * v
-    s1 = sums(uu, vv, u * v, uu * u, vv * v, u * vv, v * uu)
-    suu, svv, suv, suuu, svvv, suvv, svuu = (s1[:, j] for j in range(7))
+def _group_counts(group_id: np.ndarray, n_groups: int) -> np.ndarray:
+    """Points per group as float64."""
+    return np.bincount(group_id, minlength=n_groups).astype(np.float64)
+
+
+def _kasa(xy: np.ndarray, gid: np.ndarray, n_groups: int, idx: np.ndarray, n: np.ndarray) -> tuple:
+    """Kasa fit on ``xy`` [2, N] -> (centres [2, G], radii [G]); no ``np.errstate`` (the caller's)."""
+    m = _sum_rows(idx, xy, n_groups) / n  # per-group mean, to centre the data for conditioning
+    uv = xy - np.take(m, gid, axis=1)
+    cols = np.empty((7, uv.shape[1]))
+    q = np.multiply(uv, uv, out=cols[0:2])  # uu, vv
+    np.multiply(uv[0], uv[1], out=cols[2])  # uv
+    np.multiply(q, uv, out=cols[3:5])  # uuu, vvv
+    np.multiply(uv, q[::-1], out=cols[5:7])  # uvv, vuu
+    suu, svv, suv, suuu, svvv, suvv, svuu = _sum_rows(idx, cols, n_groups)
     det = suu * svv - suv * suv
     b1 = 0.5 * (suuu + suvv)
     b2 = 0.5 * (svvv + svuu)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uc = (b1 * svv - b2 * suv) / det
-        vc = (b2 * suu - b1 * suv) / det
-        r = np.sqrt(uc * uc + vc * vc + (suu + svv) / n)
-    return np.stack([uc + mx, vc + my], axis=-1), r
+    uc = (b1 * svv - b2 * suv) / det
+    vc = (b2 * suu - b1 * suv) / det
+    r = np.sqrt(uc * uc + vc * vc + (suu + svv) / n)
+    return np.stack([uc + m[0], vc + m[1]]), r
+
+
+# Normal-equation cofactors of the geometric fit from the rows of the per-group sums T = [A, D, B, C,
+# E, g0, g1, g2, n] (J^T J = [[A, B, C], [B, D, E], [C, E, n]]): with F = T[_COF], cofactors
+# (c00, c01, c02, c11, c12, c22) = F[0] * F[1] - F[2] * F[3] (c00 = D n - E E, c01 = C E - B n,
+# c02 = B E - C D, c11 = A n - C C, c12 = B C - A E, c22 = A D - B B), and the symmetric 3 x 3
+# adjugate from them (row i = cofactors multiplying g0, g1, g2 in the update of cx, cy, r).
+_COF = np.array([[1, 3, 2, 0, 2, 0], [8, 4, 4, 8, 3, 1], [4, 2, 3, 3, 0, 2], [4, 8, 1, 3, 4, 2]])
+_ADJ = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 
 
 def circle_geometric(points: np.ndarray, group_id: np.ndarray, n_groups: int, iterations: int = 3) -> tuple:
@@ -360,35 +432,55 @@ def circle_geometric(points: np.ndarray, group_id: np.ndarray, n_groups: int, it
     Vectorised over groups: per iteration one bincount and a closed-form 3x3 solve of the normal
     equations. A group whose system is singular keeps its circle for that step.
     """
-    c, r = circle_least_squares(points, group_id, n_groups)
-    x, y = points[:, 0], points[:, 1]
-    ok = np.isfinite(r) & np.all(np.isfinite(c), axis=1)
-    cx, cy, rr = np.where(ok, c[:, 0], 0.0), np.where(ok, c[:, 1], 0.0), np.where(ok, r, 1.0)
-    n = np.bincount(group_id, minlength=n_groups).astype(np.float64)
-    idx8 = (group_id[:, None] * 8 + np.arange(8)[None, :]).ravel()  # one bincount for the 8 per-group sums
+    xy = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
+    gid = np.asarray(group_id, dtype=np.int64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        c, r = _circle_geometric(xy, gid, n_groups, _group_counts(gid, n_groups), iterations)
+    return c.T, r
+
+
+def _circle_geometric(xy: np.ndarray, gid: np.ndarray, n_groups: int, n: np.ndarray, iterations: int = 3) -> tuple:
+    """:func:`circle_geometric` on ``xy`` [2, N], ``n`` points per group -> (centres [2, G], radii [G]).
+
+    No ``np.errstate`` (the caller's). The same arithmetic, operation for operation, as one array
+    per quantity (the results are the same to the bit), with the centre and radius of all groups in
+    one [3, G] array and the per-point terms in one [8, N] array: fewer, larger numpy calls.
+    """
+    idx = _row_bins(gid, n_groups, 8)
+    c, r = _kasa(xy, gid, n_groups, idx, n)
+    ok = np.isfinite(r) & np.isfinite(c[0]) & np.isfinite(c[1])
+    state = np.empty((3, n_groups))  # cx, cy, r
+    np.copyto(state[0:2], np.where(ok, c, 0.0))
+    state[2] = np.where(ok, r, 1.0)
+    npt = xy.shape[1]
+    cols = np.empty((8, npt))  # ux^2, uy^2, ux uy, ux, uy, ux e, uy e, e
+    u, e = cols[3:5], cols[7]
+    sums = np.empty((9, n_groups))
+    sums[8] = n
     for _ in range(int(iterations)):  # a fixed handful of iterations, vectorised over all groups
-        dx, dy = x - cx[group_id], y - cy[group_id]
-        d = np.hypot(dx, dy)
-        safe = np.where(d > 0, d, 1.0)
-        ux, uy = np.where(d > 0, dx / safe, 0.0), np.where(d > 0, dy / safe, 0.0)
-        e = d - rr[group_id]
-        cols = np.stack([ux * ux, uy * uy, ux * uy, ux, uy, ux * e, uy * e, e], axis=1)
-        sm = np.bincount(idx8, weights=cols.ravel(), minlength=8 * n_groups).reshape(n_groups, 8)
-        # J = [-ux, -uy, -1]; normal equations (J^T J) delta = -J^T e with the symmetric
-        # J^T J = [[A, B, C], [B, D, E], [C, E, n]], solved in closed form (adjugate / determinant).
-        a_, d_, b_, c_, e_ = sm[:, 0], sm[:, 1], sm[:, 2], sm[:, 3], sm[:, 4]
-        f_ = n
-        g0, g1, g2 = sm[:, 5], sm[:, 6], sm[:, 7]
-        c00, c01, c02 = d_ * f_ - e_ * e_, c_ * e_ - b_ * f_, b_ * e_ - c_ * d_
-        c11, c12, c22 = a_ * f_ - c_ * c_, b_ * c_ - a_ * e_, a_ * d_ - b_ * b_
-        det = a_ * c00 + b_ * c01 + c_ * c02
+        at = np.take(state, gid, axis=1)
+        dxy = xy - at[0:2]
+        d = np.hypot(dxy[0], dxy[1])
+        np.divide(dxy, d, out=u)
+        pos = d > 0
+        if not pos.all():  # a point on the centre (or a non-finite circle): no direction
+            u[:, ~pos] = 0.0
+        np.subtract(d, at[2], out=e)
+        np.multiply(u, u, out=cols[0:2])
+        np.multiply(u[0], u[1], out=cols[2])
+        np.multiply(u, e, out=cols[5:7])
+        sums[0:8] = _sum_rows(idx, cols, n_groups)
+        # J = [-ux, -uy, -1]; normal equations (J^T J) delta = -J^T e, solved in closed form
+        # (adjugate / determinant).
+        f = sums[_COF]
+        cof = f[0] * f[1] - f[2] * f[3]
+        det = sums[0] * cof[0] + sums[2] * cof[1] + sums[3] * cof[2]
         good = ok & np.isfinite(det) & (np.abs(det) > 1e-18)
-        inv = np.where(good, 1.0 / np.where(good, det, 1.0), 0.0)
-        cx = cx + (c00 * g0 + c01 * g1 + c02 * g2) * inv
-        cy = cy + (c01 * g0 + c11 * g1 + c12 * g2) * inv
-        rr = rr + (c02 * g0 + c12 * g1 + c22 * g2) * inv
-    out_c = np.where(ok[:, None], np.stack([cx, cy], axis=-1), c)
-    out_r = np.where(ok, np.abs(rr), r)
+        inv = np.divide(1.0, det, out=np.zeros(n_groups), where=good)  # 0: keep the circle this step
+        terms = cof[_ADJ].reshape(3, 3, n_groups) * sums[5:8]  # [target, j, G]: cofactor * g_j
+        state = state + ((terms[:, 0] + terms[:, 1]) + terms[:, 2]) * inv
+    out_c = np.where(ok, state[0:2], c)
+    out_r = np.where(ok, np.abs(state[2]), r)
     return out_c, out_r
 
 
@@ -400,20 +492,49 @@ def group_points(
     A new group starts where the distance to the previous valid point exceeds the threshold
     (or, with ``split_on_invalid``, where beam indices are not adjacent).
     """
-    n = len(points)
+    return _group_points(np.asarray(points, dtype=np.float64).T, np.asarray(beam_index), np.asarray(ranges),
+                         angle_increment, params)
+
+
+def _group_points(xy: np.ndarray, beam_index: np.ndarray, ranges: np.ndarray, angle_increment: float,
+                  params: GroupingParams) -> tuple:
+    """:func:`group_points` on ``xy`` [2, N]."""
+    n = xy.shape[1]
     if n == 0:
         return np.zeros(0, dtype=np.int64), 0
-    gaps = np.hypot(*(np.diff(points, axis=0).T)) if n > 1 else np.zeros(0)
+    gid = np.zeros(n, dtype=np.int64)
+    if n == 1:
+        return gid, 1
+    d = xy[:, 1:] - xy[:, :-1]
+    gaps = np.hypot(d[0], d[1])
     if params.mode == "fixed":
         thr = params.min_distance
     else:
         r_near = np.minimum(ranges[:-1], ranges[1:])
         thr = np.maximum(params.min_distance, params.adaptive_base + params.adaptive_factor * r_near * abs(angle_increment))
     breaks = gaps > thr
-    if params.split_on_invalid and n > 1:
-        breaks |= np.diff(beam_index) > 1
-    gid = np.concatenate([[0], np.cumsum(breaks)]).astype(np.int64)
+    if params.split_on_invalid:
+        breaks |= (beam_index[1:] - beam_index[:-1]) > 1
+    np.cumsum(breaks, out=gid[1:])
     return gid, int(gid[-1]) + 1
+
+
+_TRIG_CACHE: Dict[tuple, tuple] = {}
+
+
+def _beam_trig(angle_min: float, angle_increment: float, n: int) -> tuple:
+    """(cos, sin) of :func:`beam_angles`, cached per scan geometry (read-only arrays)."""
+    key = (float(angle_min), float(angle_increment), int(n))
+    hit = _TRIG_CACHE.get(key)
+    if hit is None:
+        a = beam_angles(angle_min, angle_increment, n)
+        hit = (np.cos(a), np.sin(a))
+        for arr in hit:
+            arr.flags.writeable = False
+        if len(_TRIG_CACHE) >= 16:  # a node sees one geometry; keep the cache bounded anyway
+            _TRIG_CACHE.clear()
+        _TRIG_CACHE[key] = hit
+    return hit
 
 
 def classify_scan(
@@ -426,76 +547,106 @@ def classify_scan(
 ) -> ClassifiedScan:
     """Run Algorithms 9, 7, 12, 10, 11 on one scan. Never raises on bad ranges (NaN/inf/0 are invalid)."""
     params = params or ClassifierParams()
-    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
-    n_beams = r.shape[0]
-    angles = beam_angles(angle_min, angle_increment, n_beams)
-    valid = valid_mask(r, range_min, range_max)
-    all_points = np.full((n_beams, 2), np.nan)
-    all_points[valid] = polar_to_cartesian(r[valid], angles[valid])
+    with np.errstate(all="ignore"):  # one errstate for the whole scan (entering one costs microseconds)
+        return _classify_scan(np.asarray(ranges, dtype=np.float64).reshape(-1), angle_min, angle_increment,
+                              range_min, range_max, params)
 
-    if params.smoothing.mode != "none":
+
+def _classify_scan(
+    r: np.ndarray, angle_min: float, angle_increment: float, range_min: float, range_max: float,
+    params: ClassifierParams,
+) -> ClassifiedScan:
+    n_beams = r.shape[0]
+    cos_a, sin_a = _beam_trig(angle_min, angle_increment, n_beams)
+    valid = _valid(r, range_min, range_max)  # Alg 9
+    all_points = np.empty((n_beams, 2))
+    r_valid = np.where(valid, r, np.nan)  # NaN points where invalid
+    np.multiply(r_valid, cos_a, out=all_points[:, 0])
+    np.multiply(r_valid, sin_a, out=all_points[:, 1])
+
+    smoothed = params.smoothing.mode != "none"
+    if smoothed:
         # Group and fit on the smoothed ranges; labels, points and output scans stay the raw beams'.
-        rs = median_smooth(r, valid, angle_increment, params.smoothing)
-        valid = valid & valid_mask(rs, range_min, range_max)
+        rs = _median_smooth(r, valid, angle_increment, params.smoothing)
+        valid = valid & _valid(rs, range_min, range_max)
     else:
         rs = r
     beam_index = np.flatnonzero(valid)
-    pts = polar_to_cartesian(rs[beam_index], angles[beam_index]) if params.smoothing.mode != "none" \
-        else all_points[beam_index]
-    gid, n_all = group_points(pts, beam_index, rs[beam_index], angle_increment, params.grouping)
+    rb = rs[beam_index]
+    if smoothed:
+        xy = np.empty((2, beam_index.size))  # [2, N]: contiguous rows for the fits
+        np.multiply(rb, cos_a[beam_index], out=xy[0])
+        np.multiply(rb, sin_a[beam_index], out=xy[1])
+        pts = xy.T
+    else:
+        pts = all_points[beam_index]
+        xy = pts.T
+    gid, n_all = _group_points(xy, beam_index, rb, angle_increment, params.grouping)
 
     sizes_all = np.bincount(gid, minlength=n_all) if n_all else np.zeros(0, dtype=np.int64)
     keep_group = sizes_all >= params.grouping.min_points
-    # Renumber the kept groups 0..G-1.
-    new_id = np.full(n_all, -1, dtype=np.int64)
-    new_id[keep_group] = np.arange(int(keep_group.sum()))
-    pgid = new_id[gid] if n_all else gid
+    G = int(np.count_nonzero(keep_group))
+    all_kept = G == n_all
+    if all_kept:  # no renumbering needed
+        pgid = gid
+    else:  # renumber the kept groups 0..G-1
+        new_id = np.full(n_all, -1, dtype=np.int64)
+        new_id[keep_group] = np.arange(G)
+        pgid = new_id[gid] if n_all else gid
     in_group = pgid >= 0
-    G = int(keep_group.sum())
 
-    starts_all = np.concatenate([[0], np.cumsum(sizes_all)[:-1]]).astype(np.int64) if n_all else np.zeros(0, np.int64)
-    starts = starts_all[keep_group]  # index into pts
+    ends_all = np.cumsum(sizes_all) - 1  # index into pts
+    ends = ends_all[keep_group]
     sizes = sizes_all[keep_group]
-    ends = starts + sizes - 1
+    starts = ends - sizes + 1
     mids = starts + sizes // 2  # 0-based P[floor(N/2)], as the thesis' code (Alg 12 indexes g_i[0], g_i[1])
 
-    centers = np.full((G, 2), np.nan)
-    radii = np.full(G, np.inf)
     if G:
         p1, pc, p2 = pts[starts], pts[mids], pts[ends]
-        three = sizes >= 3
-        if params.circle_fit == "thesis":
+        three = sizes >= 3  # every kept group has >= 2 points: the others have 2
+        fit = params.circle_fit
+        if fit == "thesis":
             c3, r3 = circle_thesis(p1, pc, p2)
-        elif params.circle_fit == "circumcircle":
+        elif fit == "circumcircle":
             c3, r3 = circle_circumcircle(p1, pc, p2)
-        elif params.circle_fit == "least_squares":
-            c3, r3 = circle_least_squares(pts[in_group], pgid[in_group], G)
         else:
-            c3, r3 = circle_geometric(pts[in_group], pgid[in_group], G)
-        centers[three] = c3[three]
-        radii[three] = r3[three]
-        two = sizes == 2
-        centers[two] = 0.5 * (p1[two] + p2[two])
-        radii[two] = 0.5 * np.hypot(*(p2[two] - p1[two]).T)
-        bad = ~np.isfinite(radii)  # NaN radius -> inf (Alg 12)
-        radii[bad] = np.inf
+            gxy, ggid = (xy, pgid) if all_kept else (xy[:, in_group], pgid[in_group])
+            gxy = np.ascontiguousarray(gxy)
+            if fit == "least_squares":
+                c3, r3 = _kasa(gxy, ggid, G, _row_bins(ggid, G, 7), sizes.astype(np.float64))
+            else:
+                c3, r3 = _circle_geometric(gxy, ggid, G, sizes.astype(np.float64))
+            c3 = c3.T
+        # two points: their midpoint and half their distance
+        centers = np.where(three[:, None], c3, 0.5 * (p1 + p2))
+        d12 = p2 - p1
+        radii = np.where(three, r3, 0.5 * np.hypot(d12[:, 0], d12[:, 1]))
+        radii[~np.isfinite(radii)] = np.inf  # NaN radius -> inf (Alg 12)
+    else:
+        centers = np.full((0, 2), np.nan)
+        radii = np.full(0, np.inf)
 
-    group_labels = assign_class(radii, params.template, sizes)
-    scores = template_score(radii, params.template)
+    group_labels = _assign_class(radii, params.template, sizes)
+    scores = _template_score(radii, params.template)
 
     labels = np.full(n_beams, LABEL_NONE, dtype=np.int8)
     group_of_beam = np.full(n_beams, -1, dtype=np.int64)
     if G:
-        beams_in = beam_index[in_group]
-        labels[beams_in] = group_labels[pgid[in_group]]
-        group_of_beam[beams_in] = pgid[in_group]
+        if all_kept:
+            beams_in, ids_in = beam_index, pgid
+        else:
+            beams_in, ids_in = beam_index[in_group], pgid[in_group]
+        labels[beams_in] = group_labels[ids_in]
+        group_of_beam[beams_in] = ids_in
 
     likely = np.full(n_beams, np.inf, dtype=np.float32)
     undefined = np.full(n_beams, np.inf, dtype=np.float32)
     # Alg 11 maps each point back through polar coordinates to its index; the beam index is kept
     # here directly, which is the same index without the float round trip.
-    likely[labels == LABEL_LIKELY] = r[labels == LABEL_LIKELY]
-    undefined[labels == LABEL_UNDEFINED] = r[labels == LABEL_UNDEFINED]
+    is_likely = labels == LABEL_LIKELY
+    is_undefined = labels == LABEL_UNDEFINED
+    likely[is_likely] = r[is_likely]
+    undefined[is_undefined] = r[is_undefined]
 
     return ClassifiedScan(
         labels=labels,
