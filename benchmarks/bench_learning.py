@@ -74,14 +74,17 @@ def _step(env, a, n_envs: int) -> None:
         env.reset()
 
 
-def dqn_rate(steps: int, overrides: Dict[str, Any]) -> float:
+def dqn_rate(steps: int, overrides: Dict[str, Any], preset: str = "thesis") -> float:
+    """DQN training steps/s of ``preset`` (dqn.DQN_PRESETS: its env and dqn values; no greedy evaluation)."""
     import tempfile
 
-    from social_active_perception.learning.dqn import DQNConfig, train
+    from social_active_perception.learning.dqn import DQN_PRESETS, DQNConfig, train
     from social_active_perception.learning.envs import make_env
 
-    env = make_env("DISCOVER", **overrides)
-    cfg = DQNConfig(learning_starts=16, checkpoint_every=10 ** 9)  # a gradient step from the 16th step on
+    p = DQN_PRESETS[preset]
+    env = make_env("DISCOVER", **dict(p.get("env") or {}, **overrides))
+    cfg = DQNConfig.from_dict(dict(p.get("dqn") or {}, learning_starts=16, checkpoint_every=10 ** 9,
+                                   eval_every=0))  # a gradient step from the 16th step on
     with tempfile.TemporaryDirectory() as d:
         t = time.perf_counter()
         train(env, cfg, d, total_steps=steps, progress=False)
@@ -109,7 +112,9 @@ def run(steps: int) -> List[Dict[str, Any]]:
         add("env", drow[0] + ", BatchedSapVectorEnv (one forward pass)", n, env_rate(n, drow[1], steps * n // 2))
         add("env", drow[0] + ", gymnasium SyncVectorEnv (one pass per env)", n,
             env_rate(n, drow[1], steps * n // 2, "sync"))
-    add("dqn", "DQN training, template", 1, dqn_rate(steps * 2, {}), DQN_GOAL)
+    add("dqn", "DQN training, template (preset thesis)", 1, dqn_rate(steps * 2, {}), DQN_GOAL)
+    add("dqn", "DQN training, template, preset improved (robot frame, sector input, Double DQN)", 1,
+        dqn_rate(steps * 2, {}, "improved"), DQN_GOAL)
     dr = [o for o in detector_options() if o[0].startswith("DR-SPAAM")][0]
     add("dqn", "DQN training, " + dr[0] + " every 4th step", 1, dqn_rate(steps, dict(dr[1], detect_every=4)), DQN_GOAL)
     return rows

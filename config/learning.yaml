@@ -14,6 +14,7 @@ env:                          # TaskConfig
   stop_when_all_found: true   # done (3): every person of the world detected at least once
   start: random               # random free start pose per episode (seeded) | world
   frame: map                  # state frame: map (Table 5.4) | robot (option: base_footprint)
+  point_source: undefined     # point rows: undefined (Table 5.4) | scan (option: every valid beam, walls too)
   detection: template         # template (paired LIKELY legs, no network) | drspaam
   detect_every: 1             # detector every k-th step, held in between
   checkpoint: null            # DR-SPAAM checkpoint for detection drspaam (null = untrained, speed only)
@@ -46,6 +47,17 @@ dqn:                          # DQNConfig
   checkpoint_every: 5000
   log_every: 100
   seed: 0
+  double: false               # Double DQN target (option; thesis: plain DQN)
+  n_step: 1                   # n-step returns (1 = one-step Q-learning)
+  loss: huber                 # huber | mse; the thesis does not name the loss
+  reward_clip: 0.0            # clip the scaled rewards to +-this (0 = off)
+  reduction: point            # point (Fig 5.36) | flatten | sector (robot frame, networks.SectorReduction)
+  mask_padding: false         # zero the padding rows inside the network
+  sectors: 16                 # angular sectors of reduction sector
+  sector_range: 5.0           # m, distances clipped to this (reduction sector)
+  eval_every: 0               # greedy evaluation every N env steps (eval.csv; 0 = off)
+  eval_episodes: 5            # episodes per greedy evaluation (seeds 20000 + i)
+  keep_best: false            # best.pt = the greedy evaluation with the highest mean reward (exported)
 
 policy_learning:              # PolicyLearningConfig
   lr: 0.0001                  # thesis Table 5.17
@@ -60,3 +72,22 @@ policy_learning:              # PolicyLearningConfig
   keep_best: true             # keep the epoch with the lowest validation loss (early stopping)
   val_fraction: 0.2           # fraction of the runs held out for validation
   seed: 0
+
+presets:                      # train_dqn --preset NAME: env / dqn values on top of the sections above
+  thesis: {}                  # the env / dqn sections as they are (Tables 5.20-5.22, Table 5.4 map frame)
+  improved:                   # measured recipe (models/learning/README.md); same as dqn.DQN_PRESETS
+    env:
+      frame: robot            # state in base_footprint (the map-frame state carries no heading)
+      point_source: scan      # every valid beam in the point rows (the classifier REJECTS the walls)
+    dqn:
+      gamma: 0.95             # thesis 0.999 (Q targets of thousands); 0.95 + 3-step returns: values converge in the run
+      reward_scale: 0.01      # per-step learning rewards ~0.1, crash -2
+      double: true            # Double DQN target
+      n_step: 3               # 3-step returns
+      reduction: sector       # per-sector nearest point / person + people count (networks.SectorReduction)
+      eps_decay_steps: 30000  # thesis 80k
+      eps_end: 0.05           # thesis 0.1
+      target_update: 250      # updates between target copies (1000 above)
+      eval_every: 10000       # greedy evaluation curve (eval.csv)
+      eval_episodes: 10       # episodes per greedy evaluation
+      keep_best: true         # export the best greedy evaluation (seeds 20000 + i, not the report's 10000 + i)

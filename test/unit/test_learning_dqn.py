@@ -67,8 +67,9 @@ def test_replay_memory_wraps_around():
         m.push(np.full(STATE_SHAPE, i), i % 4, float(i), np.zeros(STATE_SHAPE), i == 4)
     assert len(m) == 3
     assert sorted(m.r.tolist()) == [2.0, 3.0, 4.0]
-    s, a, r, s2, d = m.sample(np.random.default_rng(0), 8)
+    s, a, r, s2, d, k = m.sample(np.random.default_rng(0), 8)
     assert s.shape == (8,) + STATE_SHAPE and a.dtype == torch.int64
+    assert torch.all(k == 1.0)  # one-step transitions by default
 
 
 def _rows(path):

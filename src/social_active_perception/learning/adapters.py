@@ -11,7 +11,9 @@ for the navigation stack, so ``run_experiments`` (``make_policy("learned" | "dqn
   BACKWARD); the goal is where that move's clipped velocity (``task_env.action_speeds``) takes
   the robot in ``horizon`` s (unicycle integration) - the DQN was trained on 0.1 s velocity
   steps, the goal runner executes moves of ``horizon`` s. The state is built in the frame the
-  network was trained on (checkpoint ``meta.env.frame``).
+  network was trained on (checkpoint ``meta.env.frame``). A model trained with ``point_source:
+  scan`` (every valid beam in the point rows) gets the window's UNDEFINED and LIKELY points: the
+  window keeps no REJECTED points (walls), so such a model sees less than in training here.
 
 Both load with ``torch.load(weights_only=True)``; :class:`DQNAdapter` imports the task env's move
 table (gymnasium, in both requirements files: 1.4 and the Python 3.8 pin 0.29.1).
@@ -75,6 +77,7 @@ class DQNAdapter(PolicyAdapter):
         self.agent = agent_from_checkpoint(checkpoint)
         env = TaskConfig.from_dict((ck.get("meta") or {}).get("env") or {})
         self.frame = env.frame
+        self.point_source = env.point_source
         self.speeds = action_speeds(env.speeds())
         self.moves = Move
         self.horizon, self.dt = float(horizon), float(dt)
@@ -91,7 +94,10 @@ class DQNAdapter(PolicyAdapter):
         return np.array([x, y, math.atan2(math.sin(th), math.cos(th))])
 
     def decide(self, robot_pose, snap) -> Tuple[Optional[np.ndarray], Dict[str, Any]]:
-        state = state_from_snapshot(snap.people, snap.undefined, robot_pose, self.frame)
+        points = snap.undefined
+        if self.point_source == "scan":  # best available: the window has no REJECTED points
+            points = np.vstack([np.asarray(snap.undefined).reshape(-1, 2), np.asarray(snap.likely).reshape(-1, 2)])
+        state = state_from_snapshot(snap.people, points, robot_pose, self.frame)
         q = self.agent.q_values(state)[0]
         move = self.moves(int(np.argmax(q)))
         return self.goal_for(robot_pose, move), {"action": move.name, "q": [float(v) for v in q]}

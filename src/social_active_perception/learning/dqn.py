@@ -10,11 +10,22 @@ gamma 1.0, epsilon 0.9, discount 0.999, 500 episodes x 1000 steps) belong to the
 Q-learning template; the defaults here are Table 5.20's 150k steps in episodes of
 ``max_episode_steps`` (300: 500 episodes).
 
+Options beside the thesis (:class:`DQNConfig` fields, defaults = the thesis' plain DQN) and the
+named presets :data:`DQN_PRESETS` (``train_dqn --preset``; same values in ``config/learning.yaml``
+``presets``): Double DQN targets (:func:`td_target`), n-step returns (:class:`NStepAccumulator`;
+the replay keeps the number of steps ``k`` and the target discounts by ``gamma ** k``), reward
+scaling / clipping (:func:`learning_reward`, applied per env step before the n-step sum), MSE or
+Huber loss, the network input (``reduction``: Fig 5.36's per-point FC, ``flatten`` or the
+robot-frame ``sector`` summary of :class:`networks.SectorReduction`), and greedy evaluation
+episodes during training (``eval.csv``). Preset ``improved`` (measured, models/learning/README.md)
+also sets the task env options ``frame: robot`` and ``point_source: scan``.
+
 Checkpoints (:func:`save_checkpoint`) hold state dicts and primitive metadata only, written
 atomically, loaded with ``torch.load(weights_only=True)``; :func:`train` resumes from the last one
 (the replay memory is not saved: after a resume learning waits for ``learning_starts`` new
 transitions again). Learning curves: ``steps.csv`` (loss, epsilon every ``log_every`` steps),
-``episodes.csv`` (reward, length, people found per episode), ``learning_curves.png``.
+``episodes.csv`` (reward, length, people found per episode), ``eval.csv`` (greedy evaluations),
+``learning_curves.png``.
 """
 from __future__ import annotations
 
@@ -23,8 +34,9 @@ import io
 import math
 import os
 import time
+from collections import deque
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any, Callable, Deque, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -59,6 +71,18 @@ class DQNConfig:
     checkpoint_every: int = 5000
     log_every: int = 100
     seed: int = 0
+    # options beside the thesis (defaults = the thesis' plain DQN; see DQN_PRESETS)
+    double: bool = False                 # Double DQN target (van Hasselt 2016): argmax online, value target
+    n_step: int = 1                      # n-step returns (1 = one-step Q-learning, thesis)
+    loss: str = "huber"                  # huber (smooth L1) | mse
+    reward_clip: float = 0.0             # clip scaled rewards to [-c, c] (0 = off)
+    reduction: str = "point"             # DQNNet input: point (Fig 5.36) | flatten | sector (robot frame)
+    mask_padding: bool = False           # zero the padding rows inside the network
+    sectors: int = 16                    # angular sectors of reduction "sector"
+    sector_range: float = 5.0            # m, distances clipped to this in reduction "sector"
+    eval_every: int = 0                  # greedy evaluation every this many env steps (0 = off)
+    eval_episodes: int = 5               # episodes per greedy evaluation (fixed seeds EVAL_SEED + i)
+    keep_best: bool = False              # save best.pt at the greedy evaluation with the highest mean reward
 
     @classmethod
     def from_dict(cls, d: Optional[Dict[str, Any]]) -> DQNConfig:
@@ -67,7 +91,17 @@ class DQNConfig:
         bad = sorted(set(d) - names)
         if bad:
             raise ValueError("dqn config: unknown key(s) %s (allowed: %s)" % (bad, sorted(names)))
-        return cls(**d)
+        cfg = cls(**d)
+        cfg.validate()
+        return cfg
+
+    def validate(self) -> None:
+        if self.n_step < 1:
+            raise ValueError("n_step must be >= 1")
+        if self.loss not in ("huber", "mse"):
+            raise ValueError("loss must be huber or mse, got %r" % (self.loss,))
+        if self.reduction not in ("point", "flatten", "sector"):
+            raise ValueError("reduction must be point, flatten or sector, got %r" % (self.reduction,))
 
     def epsilon(self, step: int) -> float:
         """Linear decay ``eps_start -> eps_end`` over ``eps_decay_steps``, then constant."""
@@ -75,8 +109,33 @@ class DQNConfig:
         return self.eps_start + frac * (self.eps_end - self.eps_start)
 
 
+DQN_PRESETS: Dict[str, Dict[str, Dict[str, Any]]] = {
+    # Tables 5.20-5.22 / Table 5.4: the DQNConfig and TaskConfig defaults (config/learning.yaml env, dqn)
+    "thesis": {},
+    # measured on short runs (models/learning/README.md, docs/RESULTS.md ## Learning); config/learning.yaml presets
+    "improved": {
+        "env": {"frame": "robot", "point_source": "scan"},
+        "dqn": {"gamma": 0.95, "reward_scale": 0.01, "double": True, "n_step": 3, "reduction": "sector",
+                "eps_decay_steps": 30_000, "eps_end": 0.05, "target_update": 250, "eval_every": 10_000,
+                "eval_episodes": 10, "keep_best": True},
+    },
+}
+"""Named presets (env / dqn values on top of the thesis defaults); ``train_dqn --preset NAME``."""
+
+
+def preset_config(name: str) -> DQNConfig:
+    """The :class:`DQNConfig` of preset ``name`` (``thesis``: the Table 5.20 defaults)."""
+    if name not in DQN_PRESETS:
+        raise ValueError("unknown DQN preset %r (known: %s)" % (name, sorted(DQN_PRESETS)))
+    return DQNConfig.from_dict(DQN_PRESETS[name].get("dqn") or {})
+
+
 class ReplayMemory:
-    """Uniform replay of (s, a, r, s', done) in preallocated float32 arrays."""
+    """Uniform replay of (s, a, r, s', done, k) in preallocated float32 arrays.
+
+    ``r`` is the (n-step) learning reward, ``k`` the number of env steps it spans (the target
+    discounts the bootstrap value by ``gamma ** k``; 1 = one-step Q-learning).
+    """
 
     def __init__(self, capacity: int, state_shape=STATE_SHAPE) -> None:
         self.capacity = int(capacity)
@@ -85,22 +144,80 @@ class ReplayMemory:
         self.a = np.zeros(self.capacity, dtype=np.int64)
         self.r = np.zeros(self.capacity, dtype=np.float32)
         self.done = np.zeros(self.capacity, dtype=np.float32)
+        self.k = np.ones(self.capacity, dtype=np.float32)
         self.n = 0
         self.pos = 0
 
     def __len__(self) -> int:
         return self.n
 
-    def push(self, s, a, r, s2, done) -> None:
+    def push(self, s, a, r, s2, done, k: int = 1) -> None:
         i = self.pos
         self.s[i], self.a[i], self.r[i], self.s2[i], self.done[i] = s, a, r, s2, float(done)
+        self.k[i] = float(k)
         self.pos = (i + 1) % self.capacity
         self.n = min(self.n + 1, self.capacity)
 
     def sample(self, rng: np.random.Generator, batch: int):
         idx = rng.integers(0, self.n, size=batch)
         return (torch.from_numpy(self.s[idx]), torch.from_numpy(self.a[idx]), torch.from_numpy(self.r[idx]),
-                torch.from_numpy(self.s2[idx]), torch.from_numpy(self.done[idx]))
+                torch.from_numpy(self.s2[idx]), torch.from_numpy(self.done[idx]), torch.from_numpy(self.k[idx]))
+
+
+class NStepAccumulator:
+    """n-step transitions of one env: ``(s_t, a_t, sum_i gamma^i r_{t+i}, s_{t+k}, done, k)``.
+
+    ``push`` one env step at a time; it returns the transitions that became complete: one per
+    step once ``n`` steps are buffered, and all the buffered ones (shorter returns, ``k < n``)
+    when the episode ends. ``done`` is the *terminated* flag (a truncated episode bootstraps
+    from its last observation); ``n = 1`` gives the one-step transitions unchanged.
+    """
+
+    def __init__(self, n: int, gamma: float) -> None:
+        if n < 1:
+            raise ValueError("n must be >= 1")
+        self.n, self.gamma = int(n), float(gamma)
+        self.buf: Deque[Tuple[Any, int, float]] = deque()
+
+    def push(self, s, a: int, r: float, s2, terminated: bool, truncated: bool = False) -> List[Tuple[Any, ...]]:
+        self.buf.append((s, int(a), float(r)))
+        out: List[Tuple[Any, ...]] = []
+        if terminated or truncated:
+            while self.buf:
+                out.append(self._emit(s2, bool(terminated)))
+        elif len(self.buf) >= self.n:
+            out.append(self._emit(s2, False))
+        return out
+
+    def _emit(self, s_next, done: bool) -> Tuple[Any, ...]:
+        ret = sum((self.gamma ** i) * r for i, (_, _, r) in enumerate(self.buf))
+        s0, a0, _ = self.buf.popleft()
+        return (s0, a0, float(ret), s_next, done, len(self.buf) + 1)
+
+    def clear(self) -> None:
+        self.buf.clear()
+
+
+def td_target(r: torch.Tensor, done: torch.Tensor, k: torch.Tensor, gamma: float, q_next_target: torch.Tensor,
+              q_next_online: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """``y = r + gamma^k (1 - done) Q_target(s', a*)``.
+
+    ``a* = argmax_a Q_target(s', a)`` (DQN, thesis) or, given ``q_next_online``,
+    ``argmax_a Q_online(s', a)`` (Double DQN: the online net picks, the target net values).
+    """
+    if q_next_online is None:
+        v = q_next_target.max(dim=1).values
+    else:
+        v = q_next_target.gather(1, q_next_online.argmax(dim=1, keepdim=True)).squeeze(1)
+    return r + torch.pow(torch.full_like(k, float(gamma)), k) * (1.0 - done) * v
+
+
+def learning_reward(r: float, cfg: DQNConfig) -> float:
+    """The reward the agent learns from: ``r * reward_scale``, clipped to ``+-reward_clip`` when > 0."""
+    r = float(r) * cfg.reward_scale
+    if cfg.reward_clip > 0:
+        r = min(cfg.reward_clip, max(-cfg.reward_clip, r))
+    return r
 
 
 class DQNAgent:
@@ -111,12 +228,17 @@ class DQNAgent:
         self.n_actions = n_actions
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(cfg.seed)
-            self.net = DQNNet(STATE_SHAPE[0], cfg.hidden, n_actions, cfg.coord_scale)
-        self.target = DQNNet(STATE_SHAPE[0], cfg.hidden, n_actions, cfg.coord_scale)
+            self.net = self.make_net()
+        self.target = self.make_net()
         self.target.load_state_dict(self.net.state_dict())
         self.target.eval()
         self.optim = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         self.updates = 0
+
+    def make_net(self) -> DQNNet:
+        c = self.cfg
+        return DQNNet(STATE_SHAPE[0], c.hidden, self.n_actions, c.coord_scale, c.reduction, c.mask_padding,
+                      c.sectors, c.sector_range)
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
         self.net.eval()
@@ -130,13 +252,16 @@ class DQNAgent:
         return int(np.argmax(self.q_values(state)[0]))
 
     def optimize(self, batch) -> float:
-        s, a, r, s2, done = batch
+        """One gradient step on a batch ``(s, a, r, s2, done[, k])`` of learning rewards (see
+        :func:`learning_reward`; ``k`` = steps of an n-step return, default 1)."""
+        s, a, r, s2, done = batch[:5]
+        k = batch[5] if len(batch) > 5 else torch.ones_like(r)
         self.net.train()
         q = self.net(s).gather(1, a.view(-1, 1)).squeeze(1)
         with torch.no_grad():
-            q2 = self.target(s2).max(dim=1).values
-            y = r * self.cfg.reward_scale + self.cfg.gamma * (1.0 - done) * q2
-        loss = F.smooth_l1_loss(q, y)
+            q_online = self.net(s2) if self.cfg.double else None
+            y = td_target(r, done, k, self.cfg.gamma, self.target(s2), q_online)
+        loss = F.smooth_l1_loss(q, y) if self.cfg.loss == "huber" else F.mse_loss(q, y)
         self.optim.zero_grad()
         loss.backward()
         if self.cfg.grad_clip > 0:
@@ -195,6 +320,34 @@ def agent_from_checkpoint(path: str) -> DQNAgent:
 # ---------------------------------------------------------------------------- training
 STEP_FIELDS = ["step", "loss", "epsilon", "updates", "steps_per_s"]
 EPISODE_FIELDS = ["episode", "step", "reward", "length", "people_found", "n_true_people", "done_reason"]
+EVAL_FIELDS = ["step", "policy", "episodes", "reward_mean", "reward_std", "people_found_mean", "crash_rate",
+               "length_mean"]
+EVAL_SEED = 20_000
+"""Seeds ``EVAL_SEED + i`` of the greedy evaluations during training (the report uses 10 000 + i)."""
+
+
+def run_episodes(env, seeds: Sequence[int], act: Callable[[np.ndarray], int]) -> List[Dict[str, Any]]:
+    """One episode per seed with ``act(obs) -> move``; reward, people found, length, crash each."""
+    out = []
+    for seed in seeds:
+        obs, info = env.reset(seed=int(seed))
+        total, done = 0.0, False
+        while not done:
+            obs, r, te, tr, info = env.step(act(obs))
+            total += float(r)
+            done = bool(te or tr)
+        out.append({"reward": total, "people_found": int(info.get("people_found", 0)),
+                    "length": int(info.get("step", 0)), "crash": info.get("done_reason") == "crash"})
+    return out
+
+
+def _eval_row(step: int, policy: str, eps: List[Dict[str, Any]]) -> Dict[str, Any]:
+    r = np.array([e["reward"] for e in eps], dtype=float)
+    return {"step": int(step), "policy": policy, "episodes": len(eps), "reward_mean": round(float(r.mean()), 3),
+            "reward_std": round(float(r.std()), 3),
+            "people_found_mean": round(float(np.mean([e["people_found"] for e in eps])), 3),
+            "crash_rate": round(float(np.mean([e["crash"] for e in eps])), 3),
+            "length_mean": round(float(np.mean([e["length"] for e in eps])), 1)}
 
 
 def _truncate_csv(path: str, fields_: Sequence[str], max_step: int) -> int:
@@ -230,11 +383,13 @@ class _CsvAppender:
 
 def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = None, resume: bool = True,
           progress: bool = True, total_steps: Optional[int] = None,
-          on_checkpoint: Optional[Callable[[int], None]] = None) -> Dict[str, Any]:
+          on_checkpoint: Optional[Callable[[int], None]] = None, eval_env=None) -> Dict[str, Any]:
     """Train on a gymnasium ``env`` (single env or a SAME_STEP vector env); see module docstring.
 
     Writes ``out_dir/{checkpoint.pt, final.pt, steps.csv, episodes.csv, learning_curves.png,
-    summary.json}``. Returns the summary.
+    summary.json}``; with ``eval_env`` and ``cfg.eval_every > 0`` also ``eval.csv``: greedy
+    episodes on the fixed seeds ``EVAL_SEED + i`` every ``eval_every`` steps (and a uniformly
+    random policy on the same seeds once, at the start). Returns the summary.
     """
     torch.set_num_threads(1)
     os.makedirs(out_dir, exist_ok=True)
@@ -242,6 +397,7 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
     ck_path = os.path.join(out_dir, "checkpoint.pt")
     agent = DQNAgent(cfg, int(getattr(env, "single_action_space", env.action_space).n))
     step, episode = 0, 0
+    meta = dict(meta or {})
     if resume and os.path.exists(ck_path):
         ck = load_checkpoint(ck_path)
         agent = agent_from_checkpoint(ck_path)
@@ -249,19 +405,48 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
         episode = int(ck["meta"].get("episodes", 0))
     steps_csv = os.path.join(out_dir, "steps.csv")
     eps_csv = os.path.join(out_dir, "episodes.csv")
+    eval_csv = os.path.join(out_dir, "eval.csv")
     if step:
         _truncate_csv(steps_csv, STEP_FIELDS, step)
         episode = _truncate_csv(eps_csv, EPISODE_FIELDS, step)
+        _truncate_csv(eval_csv, EVAL_FIELDS, step)
     else:
-        for p in (steps_csv, eps_csv):
+        for p in (steps_csv, eps_csv, eval_csv):
             if os.path.exists(p):
                 os.remove(p)
     log_steps = _CsvAppender(steps_csv, STEP_FIELDS)
     log_eps = _CsvAppender(eps_csv, EPISODE_FIELDS)
+    evaluating = eval_env is not None and cfg.eval_every > 0
+    log_eval = _CsvAppender(eval_csv, EVAL_FIELDS) if evaluating else None
+    eval_seeds = [EVAL_SEED + i for i in range(cfg.eval_episodes)]
+
+    def greedy(o) -> int:
+        return int(np.argmax(agent.q_values(o)[0]))
+
+    best_path = os.path.join(out_dir, "best.pt")
+    best_reward = -math.inf
+    if step and cfg.keep_best:
+        prev = [float(r["reward_mean"]) for r in read_csv(eval_csv) if r.get("policy") == "greedy"]
+        best_reward = max(prev) if prev and os.path.exists(best_path) else -math.inf
+
+    def evaluate(at: int) -> None:
+        nonlocal best_reward
+        row = _eval_row(at, "greedy", run_episodes(eval_env, eval_seeds, greedy))
+        log_eval.write(row)
+        if cfg.keep_best and row["reward_mean"] > best_reward:
+            best_reward = float(row["reward_mean"])
+            save_checkpoint(best_path, agent, at, dict(meta, episodes=episode, best_eval=row), with_optimizer=False)
+
+    if log_eval is not None and step == 0:
+        erng = np.random.default_rng(EVAL_SEED)
+        log_eval.write(_eval_row(0, "random", run_episodes(eval_env, eval_seeds,
+                                                           lambda o: int(erng.integers(agent.n_actions)))))
+        evaluate(0)
     rng = np.random.default_rng([cfg.seed, step])
     memory = ReplayMemory(cfg.replay_capacity)
     vector = hasattr(env, "num_envs")
     n_envs = int(env.num_envs) if vector else 1
+    nsteps = [NStepAccumulator(cfg.n_step, cfg.gamma) for _ in range(n_envs)]
     obs, _ = env.reset(seed=int(cfg.seed * 100_003 + step))
     obs = np.asarray(obs, dtype=np.float32).reshape((n_envs,) + STATE_SHAPE)
     ep_reward = np.zeros(n_envs)
@@ -274,7 +459,6 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
         from tqdm import tqdm
 
         bar = tqdm(total=total, initial=step, desc="train_dqn", unit="step", dynamic_ncols=True)
-    meta = dict(meta or {})
     last_rewards: List[float] = []
     try:
         while step < total:
@@ -297,7 +481,9 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
                 nxt = obs2[i]
                 if vector and done and final_obs is not None:
                     nxt = np.asarray(final_obs[i], dtype=np.float32)
-                memory.push(obs[i], int(actions[i]), float(rew[i]), nxt, bool(term[i]))
+                for tr_ in nsteps[i].push(obs[i], int(actions[i]), learning_reward(rew[i], cfg), nxt,
+                                          bool(term[i]), bool(trunc[i])):
+                    memory.push(*tr_)
                 ep_reward[i] += float(rew[i])
                 ep_len[i] += 1
                 step += 1
@@ -327,6 +513,8 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
                     bar.set_postfix(loss="%.3g" % (np.mean(losses) if losses else float("nan")), eps="%.2f" % eps,
                                     R="%.0f" % (np.mean(last_rewards) if last_rewards else float("nan")))
                 losses = []
+            if log_eval is not None and step // cfg.eval_every != (step - n_envs) // cfg.eval_every:
+                evaluate(step)
             if step // cfg.checkpoint_every != (step - n_envs) // cfg.checkpoint_every:
                 save_checkpoint(ck_path, agent, step, dict(meta, episodes=episode))
                 if on_checkpoint is not None:
@@ -336,6 +524,8 @@ def train(env, cfg: DQNConfig, out_dir: str, meta: Optional[Dict[str, Any]] = No
             bar.close()
         log_steps.close()
         log_eps.close()
+        if log_eval is not None:
+            log_eval.close()
     elapsed = time.time() - t0
     save_checkpoint(ck_path, agent, step, dict(meta, episodes=episode))
     save_checkpoint(os.path.join(out_dir, "final.pt"), agent, step, dict(meta, episodes=episode), with_optimizer=False)
@@ -376,7 +566,8 @@ def plot_learning_curves(out_dir: str, random_reward: Optional[float] = None, pa
 
     steps = [r for r in read_csv(os.path.join(out_dir, "steps.csv")) if r.get("loss")]
     eps = read_csv(os.path.join(out_dir, "episodes.csv"))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    evals = read_csv(os.path.join(out_dir, "eval.csv"))
+    fig, axes = plt.subplots(1, 3 if evals else 2, figsize=(18 if evals else 12, 4))
     if steps:
         x = [int(r["step"]) for r in steps]
         y = [float(r["loss"]) for r in steps]
@@ -396,6 +587,19 @@ def plot_learning_curves(out_dir: str, random_reward: Optional[float] = None, pa
     axes[1].set_xlabel("step")
     axes[1].set_title("DQN episode reward (Fig 5.38)")
     axes[1].legend()
+    if evals:
+        g = [r for r in evals if r["policy"] == "greedy"]
+        x = [int(r["step"]) for r in g]
+        y = np.array([float(r["reward_mean"]) for r in g])
+        e = np.array([float(r["reward_std"]) for r in g]) / np.sqrt(max(1, int(g[0]["episodes"])))
+        axes[2].errorbar(x, y, yerr=e, color="tab:green", marker="o", ms=3, capsize=2,
+                         label="greedy (mean +- s.e., %s episodes)" % g[0]["episodes"])
+        for r in evals:
+            if r["policy"] == "random":
+                axes[2].axhline(float(r["reward_mean"]), color="k", ls="--", label="random moves, same seeds")
+        axes[2].set_xlabel("step")
+        axes[2].set_title("greedy evaluation during training (eval.csv)")
+        axes[2].legend()
     fig.tight_layout()
     path = path or os.path.join(out_dir, "learning_curves.png")
     buf = io.BytesIO()

@@ -19,6 +19,15 @@ inside the network (x, y times the flag): ~600 constant inputs of 500 m (x coord
 huge biases whose Adam updates swamp the signal - measured: without it the policy network does
 not fit even a linear goal = f(first detection) in 40 epochs; the state itself stays Table 5.4.
 
+Option beside Fig 5.36 for the DQN: ``reduction="sector"`` (:class:`SectorReduction`), a fixed,
+parameter-free and permutation-invariant summary of a *robot-frame* state (``frame: robot``):
+the plane around ``base_footprint`` is cut into ``sectors`` equal angular sectors (one centred
+on the heading); per sector the nearest UNDEFINED point, the nearest person and the number of
+people (distances clipped to ``sector_range`` and divided by it; counts as ``log(1 + n)``), so
+3 x ``sectors`` inputs. The Table 5.4 rows have no fixed meaning (a row is "the k-th nearest
+point"), which the per-point reduction cannot undo; the sector summary gives the network "how
+far is the wall straight ahead" directly.
+
 Note: the per-point reduction maps each point to one scalar ``w1 x + w2 y + w3 f + b``, so the
 network sees one projection of every point, not x and y separately - a limit of the thesis
 architecture for regressing a goal position. Option beside it: ``reduction="flatten"`` feeds all
@@ -26,9 +35,11 @@ architecture for regressing a goal position. Option beside it: ``reduction="flat
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from social_active_perception.learning.state import STATE_SHAPE
@@ -58,13 +69,55 @@ class PointReduction(nn.Module):
         return self.fc(x).squeeze(-1)
 
 
+class SectorReduction(nn.Module):
+    """(n, 2N, 3) robot-frame state -> (n, 3 K): per angular sector the nearest UNDEFINED point, the
+    nearest person (distance / ``max_range``, clipped to 1 = nothing nearer) and ``log(1 + people)``.
+
+    Rows ``0 .. N-1`` are detections, ``N .. 2N-1`` UNDEFINED points (Table 5.4); sector ``j``
+    covers the angles ``[-pi + (j - 1/2) 2 pi / K, -pi + (j + 1/2) 2 pi / K)`` (``atan2(y, x)`` in
+    ``base_footprint``), so sector ``K / 2`` is centred on the heading (for even ``K``).
+    """
+
+    def __init__(self, sectors: int = 16, max_range: float = 5.0) -> None:
+        super().__init__()
+        if sectors < 1 or not max_range > 0:
+            raise ValueError("need sectors >= 1 and max_range > 0")
+        self.sectors = int(sectors)
+        self.max_range = float(max_range)
+
+    def out_features(self, n_points: int) -> int:
+        return 3 * self.sectors
+
+    def sector_index(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        k = self.sectors
+        a = torch.atan2(y, x) + math.pi + math.pi / k  # [0, 2 pi + pi / k)
+        return torch.floor(a / (2.0 * math.pi) * k).long().remainder(k)
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        n_half = s.shape[1] // 2
+        x, y = s[..., 0], s[..., 1]
+        valid = s[..., 2] > 0.5
+        member = F.one_hot(self.sector_index(x, y), self.sectors).bool() & valid.unsqueeze(-1)  # (n, P, K)
+        d = torch.hypot(x, y).clamp(max=self.max_range).unsqueeze(-1).expand_as(member)
+        far = torch.full_like(d, self.max_range)
+        dk = torch.where(member, d, far)
+        undefined = dk[:, n_half:].min(dim=1).values / self.max_range
+        people = dk[:, :n_half].min(dim=1).values / self.max_range
+        count = torch.log1p(member[:, :n_half].sum(dim=1).to(s.dtype))
+        return torch.cat([undefined, people, count], dim=1)
+
+
 class DQNNet(nn.Module):
     """Fig 5.36: reduction, 3 x (FC + BatchNorm1d + ReLU), FC -> ``n_actions`` Q-values."""
 
     def __init__(self, n_points: int = STATE_SHAPE[0], hidden: Sequence[int] = (256, 128, 64),
-                 n_actions: int = 4, coord_scale: float = 1.0 / 25.0, reduction: str = "point") -> None:
+                 n_actions: int = 4, coord_scale: float = 1.0 / 25.0, reduction: str = "point",
+                 mask_padding: bool = False, sectors: int = 16, sector_range: float = 5.0) -> None:
         super().__init__()
-        self.reduce = PointReduction(coord_scale, reduction)
+        if reduction == "sector":
+            self.reduce: nn.Module = SectorReduction(sectors, sector_range)
+        else:
+            self.reduce = PointReduction(coord_scale, reduction, mask_padding)
         layers = []
         width = self.reduce.out_features(n_points)
         for h in hidden:

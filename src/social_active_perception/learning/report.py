@@ -44,7 +44,27 @@ IMG = package_path("docs", "img", "learning")
 def _mean_std(v) -> Dict[str, float]:
     a = np.asarray(v, dtype=float)
     return {"mean": float(a.mean()) if a.size else float("nan"), "std": float(a.std()) if a.size else float("nan"),
-            "n": int(a.size)}
+            "n": int(a.size), "ci95": ci95_halfwidth(a)}
+
+
+def ci95_halfwidth(v) -> float:
+    """Half width of the 95 % confidence interval of the mean (Student t, sample std); nan for n < 2."""
+    a = np.asarray(v, dtype=float)
+    if a.size < 2:
+        return float("nan")
+    from scipy.stats import t
+
+    return float(t.ppf(0.975, a.size - 1) * a.std(ddof=1) / np.sqrt(a.size))
+
+
+def paired_difference(a, b) -> Dict[str, float]:
+    """Mean of ``a - b`` over paired episodes (same seeds) with its 95 % CI half width."""
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    return {"mean": float(d.mean()) if d.size else float("nan"), "ci95": ci95_halfwidth(d), "n": int(d.size)}
+
+
+CONSTANT_BASELINES = {"always TURN LEFT": 1}
+"""Constant-move baselines evaluated beside random moves (move index of ``task_env.Move``)."""
 
 
 def env_episode(env, seed: int, act) -> Dict[str, Any]:
@@ -59,20 +79,26 @@ def env_episode(env, seed: int, act) -> Dict[str, Any]:
 
 
 def evaluate_dqn(models: Dict[str, str], seeds: List[int], start: str, scenario: str = "DISCOVER",
-                 overrides: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+                 overrides: Optional[Dict[str, Any]] = None, baselines: bool = True) -> Dict[str, Any]:
     from social_active_perception.learning.dqn import agent_from_checkpoint, load_checkpoint
     from social_active_perception.learning.envs import make_env
     from social_active_perception.learning.task_env import TaskConfig
 
     out: Dict[str, Any] = {}
     rng = np.random.default_rng(12345)
-    policies = [("random", None)] + sorted(models.items())
+    policies: List[Any] = [("random", None)] + ([(k, v) for k, v in CONSTANT_BASELINES.items()] if baselines else [])
+    policies += sorted(models.items())
     for name, path in policies:
         if path is None:
             env = make_env(scenario, dict(overrides or {}, start=start))
 
             def act(obs):
                 return int(rng.integers(4))
+        elif isinstance(path, int):
+            env = make_env(scenario, dict(overrides or {}, start=start))
+
+            def act(obs, move=path):
+                return move
         else:
             ck = load_checkpoint(path)
             env_cfg = TaskConfig.from_dict(ck["meta"].get("env") or {}).to_dict()
@@ -98,7 +124,7 @@ def evaluate_goal_policies(names: Dict[str, Optional[str]], seeds: List[int], bu
     from social_active_perception.evaluation.experiments import make_pipeline, make_policy
 
     opts = {"detection": "template", "classifier": "adaptive", "policy_preset": "social", "checkpoint": None,
-            "hybrid": True, "models": {}}
+            "hybrid": True, "models": {}, "confirmation": {}}  # confirmation: ConfirmationConfig defaults
     out: Dict[str, Any] = {}
     for label, ck in names.items():
         runs = []
@@ -119,11 +145,21 @@ def evaluate_goal_policies(names: Dict[str, Optional[str]], seeds: List[int], bu
 
 
 def random_reward_training_distribution(seeds: List[int]) -> Dict[str, Any]:
-    return evaluate_dqn({}, seeds, "random")["random"]
+    return evaluate_dqn({}, seeds, "random", baselines=False)["random"]
 
 
 def fmt(ms: Dict[str, float], d: int = 1) -> str:
     return "%.*f +- %.*f" % (d, ms["mean"], d, ms["std"])
+
+
+def fmt_ci(ms: Dict[str, float], d: int = 0) -> str:
+    """``mean [lo, hi]`` with the 95 % CI of the mean."""
+    h = ms.get("ci95", float("nan"))
+    return "%.*f [%.*f, %.*f]" % (d, ms["mean"], d, ms["mean"] - h, d, ms["mean"] + h)
+
+
+def fmt_diff(ms: Dict[str, float], d: int = 0) -> str:
+    return "%+.*f [%+.*f, %+.*f]" % (d, ms["mean"], d, ms["mean"] - ms["ci95"], d, ms["mean"] + ms["ci95"])
 
 
 def _copy_img(src: str, name: str) -> str:
@@ -141,19 +177,55 @@ def render(ev: Dict[str, Any], command: str) -> str:
                     "`models/learning/`." % (command, time.strftime("%Y-%m-%d"), ("; " + ev["note"]) if ev.get("note") else ""), ""]
     runs = ev.get("dqn_runs", {})
     rr = ev.get("random_train")
+    last_n = int(ev.get("curve_window", 50))
     if runs:
         L += ["### DQN learning curve vs a random policy (thesis 5.8, Figs 5.37 / 5.38)", "",
-              "| run | steps | episodes | wall time | reward, first 20 episodes | reward, last 20 episodes | "
-              "random policy (same env, %d episodes) |" % (rr["reward"]["n"] if rr else 0),
-              "|---|---:|---:|---:|---|---|---|"]
+              "Training episodes (epsilon-greedy) of each `train_dqn` run; mean episode reward with its 95 %% CI "
+              "(Student t) over the first / last %d episodes, against a uniformly random move policy in the same "
+              "env and start distribution (%d episodes, held-out seeds); the difference is last %d minus random "
+              "(Welch 95 %% CI)." % (last_n, rr["reward"]["n"] if rr else 0, last_n), "",
+              "| run | preset | steps | episodes | wall time | reward, first %d episodes | reward, last %d episodes | "
+              "random policy | last %d - random | crash rate, last %d |" % (last_n, last_n, last_n, last_n),
+              "|---|---|---:|---:|---:|---|---|---|---|---:|"]
         for name, r in sorted(runs.items()):
-            L.append("| %s | %d | %d | %.0f min | %s | %s | %s |" % (
-                name, r["steps"], r["episodes"], r["wall_time_s"] / 60.0, fmt(r["first20"]), fmt(r["last20"]),
-                fmt(rr["reward"]) if rr else "-"))
+            L.append("| %s | %s | %d | %d | %.0f min | %s | %s | %s | %s | %.0f%% |" % (
+                name, r.get("preset", "-"), r["steps"], r["episodes"], r["wall_time_s"] / 60.0, fmt_ci(r["first"]),
+                fmt_ci(r["last"]), fmt_ci(rr["reward"]) if rr else "-",
+                fmt_diff(r["last_minus_random"]) if r.get("last_minus_random") else "-", 100 * r["crash_last"]))
         L.append("")
+        greedy = {n: r["eval"] for n, r in sorted(runs.items()) if r.get("eval")}
+        if greedy:
+            L += ["Greedy evaluation during training (`eval.csv`: every `eval_every` steps, the greedy policy on "
+                  "the fixed seeds 20000 + i, random start poses; the random row uses the same seeds):", "",
+                  "| run | episodes per evaluation | random, same seeds | greedy at step 0 (untrained) | "
+                  "greedy, mean of the evaluations in the second half | greedy at the end | people found: random / "
+                  "end |",
+                  "|---|---:|---|---|---|---|---|"]
+            for name, e in greedy.items():
+                L.append("| %s | %d | %.0f | %.0f | %.0f (%d evaluations) | %.0f | %.1f / %.1f |" % (
+                    name, e["episodes"], e["random"], e["first"], e["second_half"], e["n_second_half"], e["last"],
+                    e["random_found"], e["last_found"]))
+            L.append("")
         for name, r in sorted(runs.items()):
             if r.get("image"):
                 L.append("![%s](%s)" % (name, os.path.relpath(r["image"], package_path("docs"))))
+        L.append("")
+    diag = ev.get("dqn_diagnostics")
+    if diag:
+        first = diag[sorted(diag)[0]]
+        L += ["### Recipe search: short DQN runs (robot frame, Double DQN, sector input, rewards x 0.01)", "",
+              "Training reward = episodes that ended in the last 10k steps of the run (epsilon-greedy), mean "
+              "[95 %% CI]; greedy evaluations from `eval.csv` (%d episodes on seeds 20000 + i; step 0 = the "
+              "untrained network; random moves on the same seeds: reward %s, people found %s)." % (
+                  first["eval_episodes"], first["random"][0], first["random"][1]),
+              "", "| run | steps | point rows | gamma | n-step | target copy every | training reward, last 10k steps | "
+              "crash rate there | greedy evaluations: step: reward / people found / crash rate |",
+              "|---|---:|---|---:|---:|---:|---|---:|---|"]
+        for name, r in sorted(diag.items()):
+            L.append("| %s | %d | %s | %s | %d | %d | %s | %.0f%% | %s |" % (
+                name, r["steps"], r["point_source"], r["gamma"], r["n_step"], r["target_update"],
+                fmt_ci(r["tail_reward"]), 100 * r["tail_crash"],
+                "; ".join("%gk: %.0f / %.1f / %.0f%%" % (st / 1000.0, rw, pf, 100 * cr) for st, rw, pf, cr in r["evals"])))
         L.append("")
     for key, title in (("dqn_heldout_random_start", "held-out seeds, random start poses (training distribution)"),
                        ("dqn_heldout_world_start", "held-out seeds, the world's start pose")):
@@ -161,17 +233,27 @@ def render(ev: Dict[str, Any], command: str) -> str:
         if not d:
             continue
         L += ["### DQN on %s" % title, "",
-              "| policy | episodes | episode reward | people found (of 95) | steps | crash rate |",
-              "|---|---:|---|---|---|---:|"]
+              "Greedy policies; mean [95 % CI]; paired = same seeds (start pose and pedestrians), minus random "
+              "moves.", "",
+              "| policy | episodes | episode reward | people found (of 95) | people found - random (paired) | "
+              "steps | crash rate |",
+              "|---|---:|---|---|---|---|---:|"]
+        base = [e["people_found"] for e in d["random"]["episodes"]] if "random" in d else None
         for name, r in d.items():
-            L.append("| %s | %d | %s | %s | %s | %.0f%% |" % (name, r["reward"]["n"], fmt(r["reward"]),
-                                                               fmt(r["people_found"]), fmt(r["length"], 0),
-                                                               100 * r["crash_rate"]))
+            diff = "-"
+            if base is not None and name != "random":
+                diff = fmt_diff(paired_difference([e["people_found"] for e in r["episodes"]], base), 1)
+            L.append("| %s | %d | %s | %s | %s | %s | %.0f%% |" % (name, r["reward"]["n"], fmt_ci(r["reward"]),
+                                                                  fmt_ci(r["people_found"], 1), diff,
+                                                                  fmt(r["length"], 0), 100 * r["crash_rate"]))
         if key == "dqn_heldout_world_start" and ev.get("deterministic_30s"):
             det = ev["deterministic_30s"]["deterministic"]
-            L.append("| deterministic policy (episode runner, same seeds, %.0f s budget) | %d | - | %s | %d actions | "
-                     "- |" % (ev["deterministic_budget"], det["people_found"]["n"], fmt(det["people_found"]),
-                              det["actions"]))
+            dv = [x["people_found"] for x in det["runs"]]
+            diff = fmt_diff(paired_difference(dv, base[:len(dv)]), 1) if base is not None and len(base) >= len(dv) \
+                else "-"
+            L.append("| deterministic policy (episode runner, same seeds, %.0f s budget) | %d | - | %s | %s | %d actions | "
+                     "- |" % (ev["deterministic_budget"], det["people_found"]["n"],
+                              fmt_ci(_mean_std(dv), 1), diff, det["actions"]))
         L.append("")
     dd = ev.get("dqn_detection")
     if dd:
@@ -226,12 +308,120 @@ def render(ev: Dict[str, Any], command: str) -> str:
                                                                     fmt(r["people_found"]), r["actions"], r["aborted"],
                                                                     fmt(r["distance"])))
         L.append("")
+    L += verdicts(ev)
     L += ev.get("notes", [])
     L.append("")
     return "\n".join(L)
 
 
-def dqn_run_summary(run_dir: str, name: str) -> Optional[Dict[str, Any]]:
+def _clearly(diff: Dict[str, float]) -> str:
+    lo, hi = diff["mean"] - diff["ci95"], diff["mean"] + diff["ci95"]
+    return "above (95 % CI of the difference > 0)" if lo > 0 else (
+        "below (95 % CI of the difference < 0)" if hi < 0 else "not distinguishable (95 % CI of the difference holds 0)")
+
+
+def verdicts(ev: Dict[str, Any]) -> List[str]:
+    """Computed one-line comparisons (no typed numbers): each DQN run / model vs the baselines."""
+    out: List[str] = []
+    for name, r in sorted((ev.get("dqn_runs") or {}).items()):
+        if r.get("last_minus_random"):
+            d = r["last_minus_random"]
+            out.append("- Learning curve `%s`: last %d training episodes minus random moves %s -> %s." % (
+                name, r["window"], fmt_diff(d), _clearly(d)))
+    for key, where in (("dqn_heldout_random_start", "random starts"), ("dqn_heldout_world_start", "world start")):
+        d = ev.get(key) or {}
+        if "random" not in d:
+            continue
+        base = {b: [e["people_found"] for e in d[b]["episodes"]] for b in ["random"] + list(CONSTANT_BASELINES)
+                if b in d}
+        for name, r in d.items():
+            if name in base:
+                continue
+            mine = [e["people_found"] for e in r["episodes"]]
+            parts = ["vs %s %s: %s" % (b, fmt_diff(paired_difference(mine, v), 1), _clearly(paired_difference(mine, v))
+                                       .split(" (")[0]) for b, v in base.items()]
+            if key == "dqn_heldout_world_start" and ev.get("deterministic_30s"):
+                dv = [x["people_found"] for x in ev["deterministic_30s"]["deterministic"]["runs"]]
+                if len(dv) == len(mine):
+                    dd = paired_difference(mine, dv)
+                    parts.append("vs the deterministic policy %s: %s" % (fmt_diff(dd, 1), _clearly(dd).split(" (")[0]))
+            out.append("- Held-out, %s, people found by `%s` (paired): %s." % (where, name, "; ".join(parts)))
+    if out:
+        out = ["### Verdicts (computed from the tables above; 95 % CIs)", ""] + out + [""]
+    return out
+
+
+def welch_difference(a, b) -> Dict[str, float]:
+    """Mean of ``a`` minus mean of ``b`` (independent samples) with the Welch 95 % CI half width."""
+    from scipy.stats import t
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    df = (va + vb) ** 2 / (va ** 2 / (a.size - 1) + vb ** 2 / (b.size - 1))
+    return {"mean": float(a.mean() - b.mean()), "ci95": float(t.ppf(0.975, df) * np.sqrt(va + vb)),
+            "n": int(a.size + b.size)}
+
+
+def eval_curve_summary(rows: List[Dict[str, str]]) -> Optional[Dict[str, Any]]:
+    """Summary of a run's ``eval.csv`` (greedy evaluations during training)."""
+    greedy = [r for r in rows if r.get("policy") == "greedy"]
+    rand = [r for r in rows if r.get("policy") == "random"]
+    if not greedy or not rand:
+        return None
+    steps = [int(r["step"]) for r in greedy]
+    half = [r for r in greedy if int(r["step"]) > steps[-1] / 2.0]
+    return {"episodes": int(greedy[-1]["episodes"]), "random": float(rand[0]["reward_mean"]),
+            "random_found": float(rand[0]["people_found_mean"]), "first": float(greedy[0]["reward_mean"]),
+            "last": float(greedy[-1]["reward_mean"]), "last_found": float(greedy[-1]["people_found_mean"]),
+            "second_half": float(np.mean([float(r["reward_mean"]) for r in half])), "n_second_half": len(half)}
+
+
+def diagnostic_summary(run_dir: str, tail_steps: int = 10_000) -> Optional[Dict[str, Any]]:
+    """A short recipe-search run: its settings (``run_config.json`` / ``summary.json``), the training
+    episodes that ended in its last ``tail_steps`` steps and its greedy evaluations (``eval.csv``)."""
+    from social_active_perception.learning.dqn import read_csv
+
+    eps = read_csv(os.path.join(run_dir, "episodes.csv"))
+    conf = None
+    for fname in ("run_config.json", "summary.json"):
+        path = os.path.join(run_dir, fname)
+        if os.path.exists(path):
+            with open(path, encoding="utf-8") as f:
+                conf = json.load(f)
+            break
+    if not eps or conf is None:
+        return None
+    c, env = conf["config"], (conf.get("meta") or {}).get("env") or {}
+    last = int(eps[-1]["step"])
+    tail = [e for e in eps if int(e["step"]) > last - tail_steps]
+    rows = read_csv(os.path.join(run_dir, "eval.csv"))
+    evals = [r for r in rows if r.get("policy") == "greedy"]
+    rnd = [r for r in rows if r.get("policy") == "random"]
+    return {"random": ("%.0f" % float(rnd[0]["reward_mean"]), "%.1f" % float(rnd[0]["people_found_mean"])) if rnd
+            else ("-", "-"), "eval_episodes": int(evals[0]["episodes"]) if evals else 0,"steps": last, "frame": env.get("frame", "map"), "point_source": env.get("point_source", "undefined"),
+            "gamma": c["gamma"], "n_step": c.get("n_step", 1), "target_update": c["target_update"],
+            "double": c.get("double", False), "reduction": c.get("reduction", "point"),
+            "tail_reward": _mean_std([float(e["reward"]) for e in tail]),
+            "tail_crash": float(np.mean([e["done_reason"] == "crash" for e in tail])),
+            "evals": [(int(r["step"]), float(r["reward_mean"]), float(r["people_found_mean"]), float(r["crash_rate"]))
+                      for r in evals]}
+
+
+def _preset_of(summary: Dict[str, Any]) -> str:
+    """The run's preset (``meta.preset``); runs from before the presets: ``thesis`` when their
+    config is the thesis one, else ``-`` (flags)."""
+    from social_active_perception.learning.dqn import DQNConfig
+
+    meta = summary.get("meta") or {}
+    if meta.get("preset"):
+        return str(meta["preset"])
+    cfg = DQNConfig.from_dict(summary.get("config") or {})
+    same = all(getattr(cfg, k) == getattr(DQNConfig(), k) for k in ("gamma", "reward_scale", "batch_size", "lr",
+                                                                        "eps_end", "eps_decay_steps"))
+    return "thesis" if same and (meta.get("env") or {}).get("frame", "map") == "map" else "-"
+
+
+def dqn_run_summary(run_dir: str, name: str, window: int = 50) -> Optional[Dict[str, Any]]:
     from social_active_perception.learning.dqn import read_csv
 
     eps = read_csv(os.path.join(run_dir, "episodes.csv"))
@@ -242,13 +432,21 @@ def dqn_run_summary(run_dir: str, name: str) -> Optional[Dict[str, Any]]:
         s = json.load(f)
     rew = [float(e["reward"]) for e in eps]
     return {"steps": s["steps"], "episodes": s["episodes"], "wall_time_s": s["wall_time_s"],
-            "first20": _mean_std(rew[:20]), "last20": _mean_std(rew[-20:]),
-            "found_last20": _mean_std([float(e["people_found"]) for e in eps[-20:]])}
+            "preset": _preset_of(s), "window": int(window),
+            "first": _mean_std(rew[:window]), "last": _mean_std(rew[-window:]), "last_rewards": rew[-window:],
+            "crash_last": float(np.mean([e["done_reason"] == "crash" for e in eps[-window:]])),
+            "found_last": _mean_std([float(e["people_found"]) for e in eps[-window:]]),
+            "eval": eval_curve_summary(read_csv(os.path.join(run_dir, "eval.csv")))}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=20, help="held-out episodes per DQN / random evaluation")
+    ap.add_argument("--random-episodes", type=int, default=None,
+                    help="episodes of the random policy for the learning-curve comparison (default: --seeds)")
+    ap.add_argument("--curve-window", type=int, default=50, help="first / last N training episodes compared")
+    ap.add_argument("--diagnostic-runs", nargs="*", default=[],
+                    help="short recipe-search train_dqn runs (episodes.csv, eval.csv, run_config.json)")
     ap.add_argument("--policy-seeds", type=int, default=5, help="held-out runs per learned / deterministic policy")
     ap.add_argument("--policy-budget", type=float, default=120.0)
     ap.add_argument("--dqn-runs", nargs="*", default=[], help="train_dqn run folders (for the learning curves)")
@@ -274,20 +472,40 @@ def main(argv: Optional[List[str]] = None) -> int:
                   if n.startswith("dqn_") and n.endswith(".pt")} if os.path.isdir(MODELS) else {}
     from social_active_perception.learning.dqn import plot_learning_curves
 
-    if "random_train" not in ev:
+    n_random = int(args.random_episodes or args.seeds)
+    if "random_train" not in ev or ev["random_train"]["reward"]["n"] != n_random:
         print("[report] random policy, training distribution", flush=True)
-        ev["random_train"] = random_reward_training_distribution(seeds)
+        ev["random_train"] = random_reward_training_distribution([HELDOUT_SEED + i for i in range(n_random)])
+    # the DQN evaluations are recomputed when the shipped models or the seeds change
+    dqn_key = {"models": {k: os.path.getmtime(v) for k, v in dqn_models.items()}, "seeds": len(seeds),
+               "baselines": sorted(CONSTANT_BASELINES)}
+    if ev.get("dqn_key") != dqn_key:
+        for k in ("dqn_heldout_random_start", "dqn_heldout_world_start", "dqn_detection"):
+            ev.pop(k, None)
+        ev["dqn_key"] = dqn_key
+    if len((ev.get("deterministic_30s") or {}).get("deterministic", {}).get("runs", [])) != len(seeds):
+        ev.pop("deterministic_30s", None)
+    ev["curve_window"] = int(args.curve_window)
+    random_rewards = [e["reward"] for e in ev["random_train"]["episodes"]]
     runs = {}
     for d in args.dqn_runs:
         name = os.path.basename(os.path.normpath(d))
-        s = dqn_run_summary(d, name)
+        s = dqn_run_summary(d, name, args.curve_window)
         if s is None:
             continue
+        s["last_minus_random"] = welch_difference(s.pop("last_rewards"), random_rewards)
         png = plot_learning_curves(d, ev["random_train"]["reward"]["mean"], os.path.join(d, "curves_vs_random.png"))
         s["image"] = _copy_img(png, name + "_learning_curves.png")
         runs[name] = s
     if runs:
         ev["dqn_runs"] = runs
+    diag = {}
+    for d in args.diagnostic_runs:
+        sd = diagnostic_summary(d)
+        if sd is not None:
+            diag[os.path.basename(os.path.normpath(d))] = sd
+    if diag:
+        ev["dqn_diagnostics"] = diag
     if dqn_models and "dqn_heldout_random_start" not in ev:
         print("[report] DQN held-out, random starts", flush=True)
         ev["dqn_heldout_random_start"] = evaluate_dqn(dqn_models, seeds, "random")
@@ -300,8 +518,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         ev["dqn_detection"] = {}
         for k in (1, 4):
             ov = {"detection": "drspaam", "checkpoint": ck, "detect_every": k}
-            ev["dqn_detection"]["DR-SPAAM w0.125 s4, every %s step" % ("" if k == 1 else "%dth" % k)] = evaluate_dqn(
-                dqn_models, seeds[: max(2, len(seeds) // 4)], "random", overrides=ov)
+            ev["dqn_detection"]["DR-SPAAM w0.125 s4, every %s" % ("step" if k == 1 else "%dth step" % k)] = evaluate_dqn(
+                dqn_models, seeds[: max(2, min(10, len(seeds) // 4))], "random", overrides=ov, baselines=False)
         atomic_write_json(cache, ev)
     if "deterministic_30s" not in ev:
         print("[report] deterministic, same seeds, 30 s", flush=True)

@@ -11,7 +11,10 @@ One step (Algorithm 17): the chosen move is executed for ``step_time`` s -> scan
   to v_min = -0.2 m/s. :data:`THESIS_SPEEDS` are the thesis values, :func:`action_speeds` the
   clipped ones. The thesis' step time is 0.06 s (Table 5.21); the default here is one laser
   period (0.1 s at 10 Hz) so that every step sees a new scan.
-* State: Table 5.4 (``state.encode_state``), ``map`` frame (option ``frame: robot``).
+* State: Table 5.4 (``state.encode_state``), ``map`` frame (option ``frame: robot``). Option
+  ``point_source: scan``: rows ``N .. 2N-1`` hold every valid beam (voxel-downsampled, the 106
+  nearest) instead of only the UNDEFINED ones - the leg classifier REJECTS walls (most beams of an
+  airport scan), so the Table 5.4 state does not show the walls the robot crashes into.
 * Reward: Eq 5.20 with the scenario's matrix (Eq 5.23 DISCOVER, 5.24 DANGER) between the
   detections of two consecutive steps (``policy.reward``), plus the navigation reward of
   Table 5.22: +5 FORWARD, +1 TURN LEFT / RIGHT, -5 BACKWARD, and -200 instead of it when the step
@@ -88,6 +91,7 @@ class TaskConfig:
     stop_when_all_found: bool = True     # done condition (3)
     start: str = "random"                # random free start pose per episode | world (the world's start)
     frame: str = "map"                   # state frame: map (Table 5.4) | robot (option)
+    point_source: str = "undefined"      # rows N..2N-1: undefined (Table 5.4) | scan (option: every valid beam)
     detection: str = "template"          # template | drspaam
     detect_every: int = 1                # run the detector every k-th step (k = 1: every step)
     checkpoint: Optional[str] = None     # DR-SPAAM checkpoint (detection drspaam); None = untrained net
@@ -118,6 +122,8 @@ class TaskConfig:
             raise ValueError("start must be random or world")
         if self.frame not in ("map", "robot"):
             raise ValueError("frame must be map or robot")
+        if self.point_source not in ("undefined", "scan"):
+            raise ValueError("point_source must be undefined or scan")
         if self.detection not in ("template", "drspaam"):
             raise ValueError("detection must be template or drspaam")
         if self.detect_every < 1 or self.max_episode_steps < 1 or not self.step_time > 0:
@@ -233,6 +239,12 @@ class SocialActivePerceptionEnv(TiagoRobotEnv):
             xy, conf = p.detector.detect(src, self.angles, c.range_min, c.range_max)
         return np.asarray(xy, dtype=float).reshape(-1, 2), np.asarray(conf, dtype=float).reshape(-1)
 
+    def _valid_ranges(self, ranges) -> np.ndarray:
+        """Every beam inside [range_min, range_max] (inf elsewhere): option ``point_source: scan``."""
+        c = self.backend.laser_config
+        r = np.asarray(ranges, dtype=float)
+        return np.where(np.isfinite(r) & (r >= c.range_min) & (r <= c.range_max), r, np.inf)
+
     def detector_input(self, ranges, out) -> np.ndarray:
         """The ranges the network sees (LIKELY scan when hybrid)."""
         return out.likely_ranges if self.pipeline.hybrid else ranges
@@ -245,7 +257,8 @@ class SocialActivePerceptionEnv(TiagoRobotEnv):
             ranges, out, due = self._pending
         self._pending = None
         pose = self.backend.laser_pose()
-        und = laser_to_map(ranges_to_points(out.undefined_ranges, self.angles), pose)
+        src = out.undefined_ranges if self.cfg.point_source == "undefined" else self._valid_ranges(ranges)
+        und = laser_to_map(ranges_to_points(src, self.angles), pose)
         self.undefined = voxel_downsample(und, self.cfg.point_resolution)
         previous = self.detections
         if due:
