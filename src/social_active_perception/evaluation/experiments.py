@@ -18,6 +18,12 @@ both scenarios against the baselines (static robot, random goals, nearest point)
 fraction of ground-truth people found (rule ``any``) and confirmed (rule ``tracked``) within the
 budget, one to one per window (Hungarian), so that one detection cannot count two people.
 
+Leg classifier comparison (``--compare-classifiers PRESET...``): the lab suites are run again
+with each further leg classifier preset (perception/leg_classifier.py ``PRESETS``; the policy's
+LIKELY / UNDEFINED points come from it) on the same worlds, scenarios and seeds, with the
+deterministic policy of ``--policy-preset``, as suites ``lab~<preset>`` / ``lab_tracked~<preset>``;
+a compact table beside the main ``--classifier`` compares what issue 5 asks of the lab runs.
+
 Every run is appended to ``results.jsonl`` as soon as it ends (one flushed line), so an
 interrupted campaign resumes where it stopped; ``summary.json``, plots and the ``## Experiments``
 section of docs/RESULTS.md are written at the end.
@@ -60,12 +66,34 @@ AIRPORT_POLICIES = ("deterministic", "static", "random", "nearest")
 LEARNED_POLICIES = ("learned", "dqn")  # learning/adapters.py; in the airport suite when --learned-model / --dqn-model
 LAB_SUITES = {"any": "lab", "tracked": "lab_tracked"}  # stop rule -> suite name
 RULES = ("any", "tracked")
+CLASSIFIER_SEP = "~"  # suite "lab~approach": suite "lab" with leg classifier preset "approach"
+GOAL_FP_WORLDS = ("lab_only_obstacles", "lab_occlusion_object")  # issue 5: zero false people there
 RULE_NAMES = {"any": "thesis rule (any detection >= threshold, Eq 6.2)",
               "tracked": "tracked rule (confirmed from several viewpoints)"}
 
 
 def run_key(suite: str, world: str, scenario: str, policy: str, seed: int) -> str:
     return "%s/%s/%s/%s/%d" % (suite, world, scenario, policy, seed)
+
+
+def suite_name(base: str, classifier: Optional[str] = None) -> str:
+    """``lab`` + classifier ``approach`` -> ``lab~approach`` (no classifier: the base suite, main ``--classifier``)."""
+    return base if not classifier else base + CLASSIFIER_SEP + classifier
+
+
+def split_suite(suite: str) -> Tuple[str, Optional[str]]:
+    """Inverse of :func:`suite_name`: ``lab~approach`` -> (``lab``, ``approach``); ``lab`` -> (``lab``, None)."""
+    base, _, classifier = suite.partition(CLASSIFIER_SEP)
+    return base, (classifier or None)
+
+
+def compared_classifiers(main: str, compare: Optional[List[str]]) -> List[str]:
+    """``--compare-classifiers`` without the main ``--classifier`` and without repeats, in the given order."""
+    out: List[str] = []
+    for c in compare or []:
+        if c != main and c not in out:
+            out.append(c)
+    return out
 
 
 def make_pipeline(opts: Dict[str, Any]) -> PerceptionPipeline:
@@ -114,8 +142,11 @@ def make_policy(name: str, scenario: str, seed: int, opts: Dict[str, Any]):
 def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, Any]:
     suite, world, scenario, policy, seed, opts = job
     confirmation = ConfirmationConfig(**dict(opts["confirmation"], rule="tracked"))
-    if suite in LAB_SUITES.values():
-        stop_rule = "tracked" if suite == LAB_SUITES["tracked"] else "any"
+    base, classifier = split_suite(suite)
+    if classifier:
+        opts = dict(opts, classifier=classifier)
+    if _is_lab(suite):
+        stop_rule = "tracked" if base == LAB_SUITES["tracked"] else "any"
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=opts["max_actions"],
                             max_time=opts["max_time"], stop_when_all_found=True, confirmation=confirmation,
                             stop_rule=stop_rule)
@@ -140,6 +171,14 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
                     for scenario in args.scenarios:
                         for seed in range(args.seeds):
                             jobs.append((LAB_SUITES[rule], world, scenario, policy, seed))
+        for classifier in compared_classifiers(getattr(args, "classifier", None),
+                                               getattr(args, "compare_classifiers", None)):
+            for rule in args.lab_stop_rules:
+                for world in args.worlds or LAB_WORLDS:
+                    for scenario in args.scenarios:
+                        for seed in range(args.seeds):
+                            jobs.append((suite_name(LAB_SUITES[rule], classifier), world, scenario, "deterministic",
+                                         seed))
     if args.suite in ("airport", "all"):
         for seed in range(args.airport_seeds):
             learned = [p for p in LEARNED_POLICIES if getattr(args, p + "_model", None)]
@@ -155,7 +194,92 @@ def load_done(path: str) -> Dict[str, Dict[str, Any]]:
 
 
 def _is_lab(suite: str) -> bool:
-    return suite in LAB_SUITES.values()
+    return split_suite(suite)[0] in LAB_SUITES.values()
+
+
+def classifier_comparison(records: List[Dict[str, Any]], main_classifier: str,
+                          compare: Optional[List[str]] = None, policy: str = "deterministic") -> Dict[str, Any]:
+    """Issue 5's lab goals per leg classifier preset: ``out[suite][classifier]`` for the base lab suites.
+
+    The main ``--classifier``'s runs are the base suites (``lab``, ``lab_tracked``), a compared preset's
+    the suites ``lab~<preset>``; only ``policy`` (the main policy preset) is compared. Per row, with the
+    suite's own rule (``any`` for ``lab``, ``tracked`` for ``lab_tracked``): actions to the first
+    detection / confirmation per scenario (lab worlds with people; ``never`` = runs without one),
+    whether DANGER needs fewer on average, (world, seed) pairs where DANGER and DISCOVER chose the same
+    first action, the fraction of runs with people where every person was found (overall and the
+    lowest (world, scenario)); and under both rules the false people per run (both scenarios) in the
+    worlds of :data:`GOAL_FP_WORLDS` and over all lab worlds.
+    """
+    out: Dict[str, Any] = {}
+    for rule, base in LAB_SUITES.items():
+        for classifier in [main_classifier] + compared_classifiers(main_classifier, compare):
+            suite = suite_name(base, None if classifier == main_classifier else classifier)
+            rs = [r for r in records if r["suite"] == suite and r["policy"] == policy]
+            if not rs:
+                continue
+            row: Dict[str, Any] = {"runs": len(rs), "rule": rule}
+            with_people = [r for r in rs if r["n_true_people"] > 0]
+            for scenario in SCENARIOS:
+                firsts = [metrics.actions_to_first(r, rule) for r in with_people if r["scenario"] == scenario]
+                row[scenario] = dict(metrics.mean_std([f for f in firsts if not np.isnan(f)]), runs=len(firsts),
+                                     never=sum(1 for f in firsts if np.isnan(f)))
+            a, b = row["DANGER"]["mean"], row["DISCOVER"]["mean"]
+            row["danger_fewer"] = None if np.isnan(a) or np.isnan(b) else bool(a < b)
+            by = {(r["world"], r["seed"], r["scenario"]): r.get("action_names") or [] for r in rs}
+            pairs = [(by[(w, sd, "DANGER")], by[(w, sd, "DISCOVER")]) for (w, sd, sc) in sorted(by)
+                     if sc == "DANGER" and (w, sd, "DISCOVER") in by]
+            row["same_first"] = {"pairs": len(pairs), "first_identical": sum(1 for x, y in pairs if x[:1] == y[:1])}
+            found_key = metrics.RULE_KEYS[rule]["found"]
+            all_found: Dict[Tuple[str, str], List[bool]] = {}
+            for r in with_people:
+                all_found.setdefault((r["world"], r["scenario"]), []).append(
+                    len(set(r[found_key])) >= r["n_true_people"])
+            flat = [v for vs in all_found.values() for v in vs]
+            row["all_found"] = float(np.mean(flat)) if flat else float("nan")
+            if all_found:
+                (w, sc), vs = min(sorted(all_found.items()), key=lambda kv: float(np.mean(kv[1])))
+                row["all_found_lowest"] = {"world": w, "scenario": sc, "fraction": float(np.mean(vs))}
+            fp: Dict[str, Dict[str, Dict[str, float]]] = {}
+            for fp_rule in RULES:
+                key = metrics.RULE_KEYS[fp_rule]["false_people"]
+                per = {w: metrics.mean_std([r[key] for r in rs if r["world"] == w]) for w in GOAL_FP_WORLDS}
+                per["all"] = metrics.mean_std([r[key] for r in rs])
+                fp[fp_rule] = per
+            row["false_people"] = fp
+            out.setdefault(base, {})[classifier] = row
+    return out
+
+
+def classifier_table(comparison: Dict[str, Any], main_classifier: str) -> List[str]:
+    """Markdown lines of :func:`classifier_comparison` (one table per lab suite, a row per preset)."""
+    lines: List[str] = []
+    for rule, base in LAB_SUITES.items():
+        rows = comparison.get(base)
+        if not rows:
+            continue
+        what = "detection" if rule == "any" else "confirmed person"
+        lines += ["Suite `%s` (%s rule for actions and all found; false people per run, both scenarios, under the "
+                  "thesis / tracked rule):" % (base, rule), "",
+                  "| leg classifier | runs | actions to 1st %s: DANGER | DISCOVER | DANGER fewer | same 1st "
+                  "action | all found (lowest) | false people %s | false people %s | false people, all worlds |"
+                  % (what, GOAL_FP_WORLDS[0].replace("lab_", ""), GOAL_FP_WORLDS[1].replace("lab_", "")),
+                  "|---|---:|---|---|---|---|---|---|---|---|"]
+        for classifier, row in rows.items():
+            low = row.get("all_found_lowest")
+            fp = row["false_people"]
+            lines.append("| %s%s | %d | %s (%d never) | %s (%d never) | %s | %d / %d | %s (%s) | %s | %s | %s |" % (
+                classifier, " (main)" if classifier == main_classifier else "", row["runs"],
+                _fmt(row["DANGER"]), row["DANGER"]["never"], _fmt(row["DISCOVER"]), row["DISCOVER"]["never"],
+                "-" if row["danger_fewer"] is None else ("yes" if row["danger_fewer"] else "**no**"),
+                row["same_first"]["first_identical"], row["same_first"]["pairs"],
+                "-" if np.isnan(row["all_found"]) else "%.0f%%" % (100 * row["all_found"]),
+                "-" if not low else "%.0f%% %s/%s" % (100 * low["fraction"], low["world"].replace("lab_", ""),
+                                                      low["scenario"]),
+                " / ".join(_fmt(fp[r][GOAL_FP_WORLDS[0]]) for r in RULES),
+                " / ".join(_fmt(fp[r][GOAL_FP_WORLDS[1]]) for r in RULES),
+                " / ".join(_fmt(fp[r]["all"]) for r in RULES)))
+        lines.append("")
+    return lines
 
 
 def summarize(records: List[Dict[str, Any]]) -> Dict[str, Any]:
@@ -406,6 +530,19 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
                                  scenario, cc.get("correlation", np.nan), cc.get("n", 0), cc.get("slope", np.nan),
                                  cc.get("intercept", np.nan), "-0.341" if scenario == "DANGER" else "-0.350"))
         lines.append("")
+    comparison = summary.get("classifier_comparison")
+    if comparison:
+        lines += ["### Leg classifier presets compared (lab suites, same worlds, scenarios and seeds)", "",
+                  "The policy's LIKELY / UNDEFINED points come from the leg classifier (perception/leg_classifier.py "
+                  "`PRESETS`), so its preset decides which groups DANGER and DISCOVER weigh (Eq 5.8, 5.12). Each "
+                  "preset below ran the lab suites with policy preset %s; *(main)* is `--classifier`, whose runs are "
+                  "the tables above. *same 1st action*: (world, seed) pairs where DANGER and DISCOVER chose the "
+                  "same first action.%s" % (
+                      opts["policy_preset"],
+                      "" if opts.get("hybrid", True) or opts["detection"] == "template" else
+                      " Detection runs on the raw scan (`--raw`), so the preset changes only the policy's points "
+                      "and hence where the robot drives; the false people differ through the viewpoints."), ""]
+        lines += classifier_table(comparison, opts["classifier"])
     air = {k: v for k, v in confs.items() if k.startswith("airport/")}
     if air:
         lines += ["### Airport terminal, %.0f s of sim time per run" % opts["airport_budget"], "",
@@ -490,6 +627,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--policy-preset", default="social")
     ap.add_argument("--compare-presets", nargs="*", default=[],
                     help="further policy presets run beside --policy-preset (as policy deterministic@<preset>)")
+    ap.add_argument("--compare-classifiers", nargs="*", default=[], choices=sorted(lc.PRESETS), metavar="PRESET",
+                    help="further leg classifier presets (%s) whose lab suites run beside --classifier on the same "
+                         "seeds (suites lab~<preset>), compared in one table" % ", ".join(sorted(lc.PRESETS)))
     ap.add_argument("--learned-model", default=None, help="learn_policy checkpoint: adds policy 'learned' to the airport suite")
     ap.add_argument("--dqn-model", default=None, help="train_dqn checkpoint: adds policy 'dqn' to the airport suite")
     ap.add_argument("--min-support", type=int, default=1,
@@ -515,7 +655,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     opts = {"confirmation": confirmation.to_dict(), "detection": args.detection, "checkpoint": args.checkpoint,
             "hybrid": not args.raw,
             "classifier": args.classifier, "policy_preset": args.policy_preset,
-            "compare_presets": list(args.compare_presets), "max_actions": args.max_actions,
+            "compare_presets": list(args.compare_presets),
+            "compare_classifiers": compared_classifiers(args.classifier, args.compare_classifiers),
+            "max_actions": args.max_actions,
             "max_time": args.max_time, "airport_budget": args.airport_budget,
             "min_support": args.min_support, "conf_thresh": args.conf_thresh,
             "models": {"learned": args.learned_model, "dqn": args.dqn_model}}
@@ -544,6 +686,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                 save(_run_one(job))
     records = list(done.values())
     summary = summarize(records)
+    if opts["compare_classifiers"]:
+        summary["classifier_comparison"] = classifier_comparison(records, opts["classifier"],
+                                                                 opts["compare_classifiers"])
     summary["options"] = opts
     atomic_write_json(os.path.join(out, "summary.json"), summary)
     images = plot(summary, records, out)
