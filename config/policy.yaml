@@ -17,6 +17,11 @@ presets:
     approach_distance: 3.6
     scan_distance: 1.0
     feasible_goals: true
+  social_saturating:          # social + saturating group utility (not thesis: priorities can matter)
+    approach_distance: 3.6
+    scan_distance: 1.0
+    feasible_goals: true
+    utility_form: saturating
   social_confirm:             # social + DANGER approaches unconfirmed people first (people_first)
     approach_distance: 3.6
     scan_distance: 1.0
@@ -39,10 +44,12 @@ reward_weights:
   UNWEIGHTED: [[1.0, 1.0, 1.0], [1.0, 1.0, -1.0]]
 
 # Group utility: "joined" = Eq 5.12 e^x/d^2 + ln(x + eps) (the thesis' final choice),
-# "piecewise" = Eq 5.11 with the threshold of footnote 10.
+# "piecewise" = Eq 5.11 with the threshold of footnote 10, "saturating" (not thesis) =
+# e^xs (1 - e^(-x/xs)) / d^2 + ln(x + eps): beyond ~xs points a group is not more urgent.
 utility_form: joined
 epsilon: 1.0e-15            # footnote 9
 piecewise_threshold: 0.5    # footnote 10 (eps < t < 1)
+saturation_points: 8.0      # xs of the saturating form (about one leg's points at 3 m)
 # Not in the thesis: d is clamped to at least this (the laser range_min) so that a group on
 # the robot gives a finite utility instead of e^x / 0.
 min_group_distance: 0.05

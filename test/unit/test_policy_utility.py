@@ -151,3 +151,22 @@ def test_group_utility_is_finite_and_grows_with_x(x, d):
 def test_action_codes_are_0_1_2():
     assert [int(a) for a in Action] == [0, 1, 2]
     assert Action.GO_UNDEFINED.label == "GO UNDEFINED"
+
+
+def test_saturating_utility_by_hand_and_its_effect_on_the_scenario_priorities():
+    from social_active_perception.policy.utility import group_utility_saturating
+
+    # x = 8 = x_s: e^8 (1 - e^-1) / 2^2 + ln 8
+    u = group_utility_saturating([8.0], [2.0], 8.0)
+    assert u[0] == pytest.approx(math.exp(8.0) * (1.0 - math.exp(-1.0)) / 4.0 + math.log(8.0), rel=1e-12)
+    # a 56-point wall group vs a 9-point leg pair at the same distance: Eq 5.12 ratio ~e^47
+    wall, legs = group_utility_saturating([56.0, 9.0], [3.0, 3.0], 8.0)
+    assert 1.0 < wall / legs < 1.6  # (1 - e^-7) / (1 - e^-1.125) = 1.48
+    from social_active_perception.policy.utility import group_utility as eq_5_12
+
+    thesis_wall, thesis_legs = eq_5_12(np.array([56.0, 9.0]), np.array([3.0, 3.0]))
+    assert thesis_wall / thesis_legs > 1e20  # Eq 5.12: no factor-2 priority can change that choice
+    # DANGER (1.0 LIKELY vs 0.5 UNDEFINED) now prefers the legs; DISCOVER still the wall
+    assert 1.0 * legs > 0.5 * wall and 0.5 * legs < 1.0 * wall
+    with pytest.raises(ValueError):
+        group_utility_saturating([1.0], [1.0], 0.0)

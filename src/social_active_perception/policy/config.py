@@ -8,7 +8,7 @@ from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.policy.reward import REWARD_WEIGHTS
 from social_active_perception.policy.utility import PRIORITIES
 
-UTILITY_FORMS = ("joined", "piecewise")
+UTILITY_FORMS = ("joined", "piecewise", "saturating")
 
 
 def _default_priorities() -> Dict[str, List[float]]:
@@ -32,6 +32,7 @@ class PolicyConfig:
     epsilon: float = 1e-15
     utility_form: str = "joined"
     piecewise_threshold: float = 0.5
+    saturation_points: float = 8.0
     min_group_distance: float = 0.05
     distance_threshold: float = 2.4
     clustering_backend: str = "sklearn"
@@ -73,7 +74,7 @@ class PolicyConfig:
                 raise ValueError("reward_weights[%s] must be a 2x3 matrix, got %r" % (name, w))
         if self.utility_form not in UTILITY_FORMS:
             raise ValueError("utility_form must be one of %s, got %r" % (UTILITY_FORMS, self.utility_form))
-        for name in ("epsilon", "distance_threshold"):
+        for name in ("epsilon", "distance_threshold", "saturation_points"):
             if not getattr(self, name) > 0:
                 raise ValueError("%s must be > 0" % name)
         for name in ("min_group_distance", "association_radius", "match_radius", "approach_distance",
@@ -107,6 +108,9 @@ PRESET_OVERRIDES: Dict[str, Dict[str, Any]] = {
     "table_5_23": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": False},
     # Table 5.23 plus the map-aware goals of the future work (7.2).
     "social": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True},
+    # social with the saturating group utility (not thesis): the scenario priorities can change the choice.
+    "social_saturating": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True,
+                          "utility_form": "saturating"},
     # social plus, in DANGER, first approaching detected people not yet confirmed (policy/confirmation.py).
     "social_confirm": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True, "people_first": True},
 }

@@ -49,6 +49,7 @@ from social_active_perception.policy.utility import (
     Action,
     choose_action,
     group_utility_piecewise,
+    group_utility_saturating,
     group_utility_terms,
     max_utility,
     scanning_utility,
@@ -227,6 +228,8 @@ class DeterministicPolicy:
         exp_term, log_term, u = group_utility_terms(x, d, cfg.epsilon)
         if cfg.utility_form == "piecewise":
             u = group_utility_piecewise(x, d, cfg.epsilon, cfg.piecewise_threshold)
+        elif cfg.utility_form == "saturating":
+            u = group_utility_saturating(x, d, cfg.saturation_points, cfg.epsilon)
         best = int(np.argmax(u)) if len(u) else None
         return ClusterTable(kind, points, ids, res.labels, res.centroids, res.sizes, x, d, exp_term, log_term,
                             np.asarray(u, dtype=float), best)
