@@ -7,7 +7,7 @@
   <arg name="scenario" default="DISCOVER" doc="DISCOVER | DANGER (thesis Eq 5.8)"/>
   <arg name="policy" default="deterministic" doc="deterministic (learned | dqn: learning issue)"/>
   <arg name="preset" default="social" doc="config/policy.yaml preset: thesis_examples | table_5_23 | social"/>
-  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive | denoised | approach (leg_classifier.PRESETS)"/>
   <arg name="dry_run" default="false" doc="decide and publish only; send no goal"/>
   <arg name="max_actions" default="20"/>
   <arg name="max_time" default="600.0" doc="s"/>

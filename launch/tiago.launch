@@ -17,7 +17,7 @@
   <arg name="scenario" default="DISCOVER" doc="DISCOVER | DANGER (thesis Eq 5.8)"/>
   <arg name="policy" default="deterministic" doc="deterministic (learned | dqn: learning issue)"/>
   <arg name="preset" default="social" doc="config/policy.yaml preset: thesis_examples | table_5_23 | social"/>
-  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive"/>
+  <arg name="classifier_preset" default="thesis" doc="leg classifier preset: thesis | adaptive | denoised | approach (leg_classifier.PRESETS)"/>
   <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
   <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>

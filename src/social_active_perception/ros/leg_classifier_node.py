@@ -5,9 +5,12 @@ Subscribes ``scan`` (sensor_msgs/LaserScan; remap to ``scan_raw``), publishes ``
 ``points_likely`` / ``points_undefined`` (PointCloud2 in the scan frame, for RViz).
 
 Private parameters (defaults: ``config/leg_classifier.yaml``, preset ``thesis``):
-  ~classifier/preset (str, "thesis"), ~classifier/template/{mu_r, sigma_r, norm_factor, likely_sigmas,
-  undefined_sigmas}, ~classifier/grouping/{mode, min_distance, min_points, adaptive_base,
-  adaptive_factor, split_on_invalid}, ~classifier/circle_fit ("thesis"|"circumcircle"|"least_squares").
+  ~classifier/preset (str, "thesis"; "adaptive" | "denoised" | "approach", leg_classifier.PRESETS),
+  ~classifier/template/{mu_r, sigma_r, norm_factor, likely_sigmas, undefined_sigmas,
+  likely_min_points}, ~classifier/grouping/{mode, min_distance, min_points, adaptive_base,
+  adaptive_factor, split_on_invalid}, ~classifier/smoothing/{mode, extent},
+  ~classifier/circle_fit ("thesis"|"circumcircle"|"least_squares"|"geometric"). Keys given override
+  the preset's values.
 """
 from __future__ import annotations
 
