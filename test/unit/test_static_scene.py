@@ -4,12 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from social_active_perception.perception.static_scene import StaticScene, StaticSceneConfig, transform_points
-
-
-def test_transform_points_rotates_then_translates():
-    out = transform_points([[1.0, 0.0], [0.0, 2.0]], (1.0, -1.0, np.pi / 2))
-    np.testing.assert_allclose(out, [[1.0, 0.0], [-1.0, -1.0]], atol=1e-12)
+from social_active_perception.perception.static_scene import StaticScene, StaticSceneConfig
 
 
 def test_a_pole_ages_and_a_walker_does_not():

@@ -29,7 +29,6 @@ import io
 import json
 import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
@@ -217,17 +216,6 @@ def plot_approach(table: Dict[str, Any], path: str) -> str:
 # --------------------------------------------------------------------------- the bag
 
 
-def _typestore(reader: Any) -> Any:
-    """rosbags' Noetic type store plus the bag's own types (SimPeople, ...) from its connection records."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS1_NOETIC)
-    for c in reader.connections:
-        if c.msgtype not in store.types:
-            store.register(get_types_from_msg(getattr(c.msgdef, "data", c.msgdef), c.msgtype))
-    return store
-
-
 def _ns(header: Any) -> int:
     return int(header.stamp.sec) * 1000000000 + int(header.stamp.nanosec)
 
@@ -237,29 +225,19 @@ def read_demo_bag(path: str, likely_topic: str = LIKELY_TOPIC, undefined_topic: 
     """The demo bag as :class:`ScanObservation` s: LIKELY / UNDEFINED scans paired by header stamp,
     the laser pose in ``fixed_frame`` from the bag's tf at the scan stamp, the ``people_topic``
     message nearest in stamp (scans without one within ``max_dt`` s are left out)."""
-    from rosbags.rosbag1 import Reader
-
     from social_active_perception.perception.dr_spaam.cutouts import scan_angles
-    from social_active_perception.perception.dr_spaam.data import Scan, scan_poses
+    from social_active_perception.perception.dr_spaam.data import Scan, read_messages, scan_poses
 
     scans: Dict[str, Dict[int, Any]] = {likely_topic: {}, undefined_topic: {}}
     people_t: List[int] = []
     people: List[Any] = []
-    with Reader(Path(path)) as reader:
-        store = _typestore(reader)
-        topics = {likely_topic, undefined_topic, people_topic}
-        conns = [c for c in reader.connections if c.topic in topics]
-        missing = topics - {c.topic for c in conns}
-        if missing:
-            raise KeyError("%s: no topic %s" % (path, sorted(missing)))
-        for c, _, raw in reader.messages(connections=conns):
-            msg = store.deserialize_ros1(raw, c.msgtype)
-            if c.topic == people_topic:
-                xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.people], dtype=float).reshape(-1, 2)
-                people_t.append(_ns(msg.header))
-                people.append((xy, np.array([int(p.id) for p in msg.people], dtype=np.int64)))
-            else:
-                scans[c.topic][_ns(msg.header)] = msg
+    for topic, _, _, msg in read_messages(path, [likely_topic, undefined_topic, people_topic]):
+        if topic == people_topic:
+            xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.people], dtype=float).reshape(-1, 2)
+            people_t.append(_ns(msg.header))
+            people.append((xy, np.array([int(p.id) for p in msg.people], dtype=np.int64)))
+        else:
+            scans[topic][_ns(msg.header)] = msg
     stamps = sorted(set(scans[likely_topic]) & set(scans[undefined_topic]))
     if not stamps or not people:
         return []

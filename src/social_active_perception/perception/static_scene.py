@@ -134,10 +134,3 @@ class StaticScene:
         c = np.asarray(conf, dtype=np.float64).reshape(-1)
         return c * (1.0 - self.static_share(det_xy, points_xy, ages))
 
-
-def transform_points(xy: Any, pose: Any) -> np.ndarray:
-    """Points (K, 2) from a frame to the fixed frame, ``pose = (x, y, yaw)`` of that frame."""
-    p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    x, y, yaw = (float(v) for v in pose)
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack((x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]), axis=1)

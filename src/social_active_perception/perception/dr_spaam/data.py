@@ -33,6 +33,7 @@ import contextlib
 import os
 import shutil
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -171,8 +172,11 @@ def bag_topics(path: str) -> Dict[str, Tuple[str, int]]:
         return out
 
 
-def _read(path: str, topics: Sequence[str]) -> List[Tuple[str, int, str, Any]]:
-    """All messages of ``topics`` in bag-time order: (topic, bag time ns, msgtype, message)."""
+def read_messages(path: str, topics: Sequence[str]) -> List[Tuple[str, int, str, Any]]:
+    """All messages of ``topics`` in bag-time order: (topic, bag time ns, msgtype, message).
+
+    Types missing from rosbags' Noetic store are registered from the bag's connection records;
+    KeyError names the topics the bag does not have."""
     from rosbags.rosbag1 import Reader
 
     with bag_file(path) as bag, Reader(Path(bag)) as reader:
@@ -190,7 +194,7 @@ def _read(path: str, topics: Sequence[str]) -> List[Tuple[str, int, str, Any]]:
 def read_scans(path: str, topics: Any = "/scan") -> List[Scan]:
     """LaserScans of one topic or several (interleaved by bag time)."""
     topics = [topics] if isinstance(topics, str) else list(topics)
-    return [_to_scan(m, t, topic) for topic, t, _, m in _read(path, topics)]
+    return [_to_scan(m, t, topic) for topic, t, _, m in read_messages(path, topics)]
 
 
 def _positions(msg: Any, msgtype: str) -> Tuple[np.ndarray, np.ndarray]:
@@ -226,7 +230,7 @@ def read_labelled(path: str, scan_topic: str, label_topic: str, assign: str = "l
     """
     if assign not in ("latest_before", "order", "nearest_stamp"):
         raise ValueError("assign must be latest_before, order or nearest_stamp")
-    msgs = _read(path, [scan_topic, label_topic])
+    msgs = read_messages(path, [scan_topic, label_topic])
     scans = [_to_scan(m, t, topic) for topic, t, _, m in msgs if topic == scan_topic]
     labels = [(t, mt, m) for topic, t, mt, m in msgs if topic == label_topic]
     xy_lists: List[List[np.ndarray]] = [[] for _ in scans]
@@ -322,12 +326,9 @@ def static_background(scans: Sequence[Scan], tolerance: float = 0.05, min_stable
     r = np.stack([np.asarray(s.ranges, dtype=np.float64) for s in scans])
     ok = np.isfinite(r) & (r > 0)
     r = np.where(ok, r, np.nan)
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            med = np.nanmedian(r, axis=0)
+    with warnings.catch_warnings():  # beams without any return: "All-NaN slice"
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(r, axis=0)
     near = ok & (np.abs(r - med[None]) < tolerance)
     returns = ok.mean(axis=0) >= 0.5
     stable = returns & (near.sum(axis=0) >= min_stable * np.maximum(1, ok.sum(axis=0)))
@@ -351,7 +352,7 @@ def scan_poses(path: str, scans: Sequence[Scan], fixed_frame: str = "odom") -> n
     """
     topics = [t for t in ("/tf", "/tf_static") if t in bag_topics(path)]
     links: Dict[str, Tuple[str, List[float], List[Tuple[float, float, float]]]] = {}
-    for _, _, _, msg in _read(path, topics):
+    for _, _, _, msg in read_messages(path, topics):
         for tr in msg.transforms:
             parent = tr.header.frame_id.strip("/")
             child = tr.child_frame_id.strip("/")
