@@ -29,6 +29,17 @@ cutout:                    # metric window around every centre beam (ignored wit
   padding: 29.99           # m, out-of-FoV samples and 'no return' beams
   area_mode: true
 
+static_scene:              # dr_spaam_node option (issue #4): confidences * (1 - static share), perception/static_scene.py
+  enabled: false           # node ~static_scene; off: a person standing still for min_age s becomes scene too
+  fixed_frame: odom        # node ~fixed_frame; frame of the occupancy-age grid (tf fixed_frame <- scan frame at the scan stamp)
+  tf_timeout: 0.1          # s, node ~tf_timeout; wait per scan for the transform, else the scan's detections go out unscaled
+  resolution: 0.1          # m, grid cell (node ~static_scene_resolution; likewise ~static_scene_<key> below)
+  size: 40.0               # m, side of the square grid, re-centred on the laser near its border
+  min_age: 2.0             # s, a cell occupied this long without being seen free is static scene
+  free_margin: 0.3         # m, rays clear cells only up to this distance before their end point
+  max_free_range: 8.0      # m, rays clear cells up to this range (cost: range / resolution cells per beam)
+  support_radius: 0.35     # m, scan points this close to a detection decide its static share
+
 presets:                   # per-scan times: docs/BENCHMARKS.md "## Detector" (one core, 626 beams)
   published:               # the published network, ~0.3 s per scan
     network: {width: 1.0}

@@ -16,6 +16,8 @@
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt"
        doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="minimum confidence of a published detection (thesis 0.35)"/>
+  <arg name="static_scene" default="false"
+       doc="detector option: scale confidences down on static scene (occupancy-age grid in odom from tf; a person standing still 2 s becomes scene too)"/>
   <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
 
   <node pkg="social_active_perception" type="leg_classifier_node" name="leg_classifier" output="screen"
@@ -29,6 +31,7 @@
         respawn="$(arg respawn)" respawn_delay="1">
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="conf_thresh" value="$(arg conf_thresh)"/>
+    <param name="static_scene" value="$(arg static_scene)"/>
     <remap if="$(arg hybrid)" from="scan" to="scan_likely"/>
     <remap unless="$(arg hybrid)" from="scan" to="$(arg scan)"/>
   </node>

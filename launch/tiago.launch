@@ -22,6 +22,7 @@
   <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="minimum detection confidence (thesis 0.35)"/>
+  <arg name="static_scene" default="false" doc="detector option: scale confidences down on static scene (perception.launch)"/>
   <arg name="dry_run" default="false" doc="only perceive and publish decisions: no goal is sent to move_base"/>
   <arg name="max_actions" default="20"/>
   <arg name="max_time" default="600.0" doc="s"/>
@@ -41,6 +42,7 @@
     <arg name="hybrid" value="$(arg hybrid)"/>
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="conf_thresh" value="$(arg conf_thresh)"/>
+    <arg name="static_scene" value="$(arg static_scene)"/>
   </include>
 
   <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen">

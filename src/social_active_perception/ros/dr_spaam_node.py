@@ -12,13 +12,30 @@ DR-SPAAM"). Publishes, for every scan while anybody listens:
 
 Only detections with confidence >= ``~conf_thresh`` are published. A scan the detector cannot use
 (bad geometry, empty, every range inf/NaN/0, ranges of the wrong length) gives *empty* outputs
-with the scan's header and a throttled warning; the node never dies on one.
+with the scan's header and a throttled warning; the node never dies on one. Nothing is computed
+while nobody subscribes to any output.
+
+Static-scene suppression (option, off by default; issue #4, perception/static_scene.py): with
+``~static_scene`` true the node keeps an occupancy-age grid in ``~fixed_frame`` (odom) built from
+its input scans. Per scan it looks up ``fixed_frame <- scan.header.frame_id`` in tf *at the scan
+stamp* (waiting up to ``~tf_timeout`` s; no fall-back to the latest transform, which would smear a
+moving robot's scene), adds the scan's valid returns to the grid and scales every detection's
+confidence by ``1 - share of its nearby points occupied >= min_age s``, *then* applies
+``~conf_thresh``. When the transform is missing the scan's detections are published *unscaled*
+(a throttled warning; the grid is not updated for that scan). A person standing still for
+``min_age`` s becomes scene too, hence off by default. The grid is only updated while somebody
+listens (no scan is processed otherwise); it starts again when time goes backwards or after more
+than ``min_age`` s without an update.
 
 Private parameters (defaults: ``config/detector.yaml``):
   ~conf_thresh (float, 0.35 thesis), ~checkpoint (str, default the shipped
   ``models/dr_spaam_w0125_s4.pt``; relative paths are resolved against the package), ~preset
   (str, a config/detector.yaml preset, "" none), ~device (str, "cpu"), ~stride (int, 0 = the
-  checkpoint's), ~nms_radius (float, 0.5), ~config (str, the detector YAML).
+  checkpoint's), ~nms_radius (float, 0.5), ~config (str, the detector YAML);
+  static scene (defaults: the YAML's ``static_scene:`` section): ~static_scene (bool, false),
+  ~fixed_frame (str, odom), ~tf_timeout (float s, 0.1), ~static_scene_resolution (m, 0.1),
+  ~static_scene_size (m, 40), ~static_scene_min_age (s, 2), ~static_scene_free_margin (m, 0.3),
+  ~static_scene_max_free_range (m, 8), ~static_scene_support_radius (m, 0.35).
 """
 from __future__ import annotations
 
@@ -28,6 +45,7 @@ from typing import Any, Optional, Tuple
 
 import numpy as np
 import rospy
+import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseArray
 from sensor_msgs.msg import LaserScan
 from visualization_msgs.msg import Marker
@@ -35,8 +53,13 @@ from visualization_msgs.msg import Marker
 from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.msg import DetectedPeople
 from social_active_perception.perception.dr_spaam.detector import DEFAULT_CONFIG_PATH, Detector
-from social_active_perception.ros.laser import ScanError, scan_to_arrays
+from social_active_perception.ros.laser import ScanArrays, ScanError, scan_to_arrays
 from social_active_perception.ros.params import ParamReader, build_node
+from social_active_perception.ros.static_scene_filter import (
+    StaticSceneFilter,
+    laser_pose_from_transform,
+    read_settings,
+)
 
 DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
 MARKER_RADIUS = 0.2
@@ -104,9 +127,16 @@ class DrSpaamNode:
             if not stride and pr.get("stride"):
                 overrides["stride"] = int(pr["stride"])
         self.detector = Detector.from_config(cfg, **overrides)
+        self.static_settings = read_settings(cfg.get("static_scene"), params.get)
+        self.static: Optional[StaticSceneFilter] = None
+        if self.static_settings.enabled:
+            self.static = StaticSceneFilter(self.static_settings.scene)
+            self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(10.0))
+            self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         params.used["effective"] = {
             "model": self.detector.model_name, "width": self.detector.network_config.width,
             "stride": self.detector.stride, "checkpoint": path,
+            "static_scene": self.static_settings.as_dict() if self.static_settings.enabled else False,
         }
         params.log(rospy.get_name())
         self.pub_det = rospy.Publisher("detections", DetectedPeople, queue_size=1)
@@ -134,8 +164,31 @@ class DrSpaamNode:
             # an all-inf scan_likely (nobody there) is normal for the hybrid pipeline: no warning
             quiet = self.detector.last_error.startswith("no physical range")
             return xy, conf, None if quiet else self.detector.last_error
+        if self.static is not None:
+            conf = self.rescore_static(msg, scan, xy, conf)
         keep = conf >= self.conf_thresh
         return xy[keep], conf[keep], None
+
+    def rescore_static(self, msg: LaserScan, scan: ScanArrays, xy: np.ndarray, conf: np.ndarray) -> np.ndarray:
+        """Confidences scaled by the static scene; unscaled (throttled warning) without tf."""
+        if self.static is None:
+            return conf
+        frame = msg.header.frame_id.lstrip("/")
+        fixed = self.static_settings.fixed_frame
+        try:
+            tr = self.tf_buffer.lookup_transform(fixed, frame, msg.header.stamp,
+                                                 rospy.Duration(self.static_settings.tf_timeout))
+            pose = laser_pose_from_transform(tr.transform)
+        except (tf2_ros.TransformException, ValueError) as e:
+            rospy.logwarn_throttle(10.0, "%s: static scene: no transform %s <- %r at %.3f (%s): publishing "
+                                   "unscaled detections" % (rospy.get_name(), fixed, frame, msg.header.stamp.to_sec(), e))
+            return conf
+        try:
+            return self.static.rescore(scan.ranges, scan.angles, scan.range_min, scan.range_max,
+                                       xy, conf, pose, msg.header.stamp.to_sec())
+        except Exception as e:  # never die on a scan; keep the detections
+            rospy.logwarn_throttle(10.0, "%s: static scene error (%s): publishing unscaled detections" % (rospy.get_name(), e))
+            return conf
 
     def on_scan(self, msg: LaserScan) -> None:
         pubs = (self.pub_det, self.pub_arr, self.pub_rviz)
