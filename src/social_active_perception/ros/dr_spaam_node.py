@@ -31,7 +31,8 @@ Private parameters (defaults: ``config/detector.yaml``):
   ~conf_thresh (float, 0.35 thesis), ~checkpoint (str, default the shipped
   ``models/dr_spaam_w0125_s4.pt``; relative paths are resolved against the package), ~preset
   (str, a config/detector.yaml preset, "" none), ~device (str, "cpu"), ~stride (int, 0 = the
-  checkpoint's), ~nms_radius (float, 0.5), ~config (str, the detector YAML);
+  checkpoint's), ~nms_radius (float, 0.5), ~threads (int, 1: torch CPU threads, as benchmarked;
+  0 = torch's default, all cores, which starves other nodes), ~config (str, the detector YAML);
   static scene (defaults: the YAML's ``static_scene:`` section): ~static_scene (bool, false),
   ~fixed_frame (str, odom), ~tf_timeout (float s, 0.1), ~static_scene_resolution (m, 0.1),
   ~static_scene_size (m, 40), ~static_scene_min_age (s, 2), ~static_scene_free_margin (m, 0.3),
@@ -112,6 +113,13 @@ class DrSpaamNode:
         device = params.get("device", "cpu")
         stride = int(params.get("stride", 0)) or None
         nms_radius = float(params.get("nms_radius", cfg.get("nms_radius", 0.5)))
+        threads = int(params.get("threads", cfg.get("threads", 1)))
+        if threads < 0:
+            raise ValueError("~threads must be >= 0 (0 = torch's default), got %d" % threads)
+        if threads:
+            import torch
+
+            torch.set_num_threads(threads)
         path = resolve_checkpoint(str(ckpt))
         if not os.path.isfile(path):
             raise ValueError("checkpoint %s does not exist" % path)
