@@ -112,3 +112,40 @@ def test_static_scene_pipeline_suppresses_a_detection_on_static_scene():
     assert res.confs[0][0] == pytest.approx(0.9)  # new scene: nothing is static yet
     assert res.confs[-1][0] == pytest.approx(0.0)
     np.testing.assert_allclose(res.dets[-1], [[3.0, 0.0]])  # detections stay in the scan frame
+
+
+def test_gate_detections_keeps_only_detections_near_leg_points():
+    xy, c = evaluation.gate_detections([[1.0, 0.0], [3.0, 0.0]], [0.9, 0.8], [[1.2, 0.1], [5.0, 5.0]], radius=0.3)
+    np.testing.assert_array_equal(xy, [[1.0, 0.0]])  # 0.224 m from a leg point; the other is 2.0 m away
+    np.testing.assert_array_equal(c, [0.9])
+    xy0, c0 = evaluation.gate_detections([[1.0, 0.0]], [0.9], np.zeros((0, 2)))
+    assert xy0.shape == (0, 2) and c0.shape == (0,)
+    xy1, c1 = evaluation.gate_detections(np.zeros((0, 2)), [], [[1.0, 0.0]])
+    assert xy1.shape == (0, 2) and c1.shape == (0,)
+
+
+def _leg_in_front_of_wall(n=626, inc=0.005774, leg=(1.5, 0.0), radius=0.07, wall_x=4.0):
+    """Ranges (n,) of a wall x = wall_x and one leg circle in front of it (exact ray intersections)."""
+    a = -0.5 * (n - 1) * inc + inc * np.arange(n)
+    r = wall_x / np.maximum(np.cos(a), 1e-6)
+    r = np.where(np.abs(a) < 1.2, r, np.inf)  # the wall ends: no return beyond
+    cx, cy = leg
+    b = cx * np.cos(a) + cy * np.sin(a)
+    disc = b * b - (cx * cx + cy * cy - radius * radius)
+    hit = disc >= 0
+    r = np.where(hit, np.minimum(r, b - np.sqrt(np.maximum(disc, 0.0))), r)
+    return r.astype(np.float32), a
+
+
+def test_gated_pipeline_vetoes_a_detection_on_the_wall():
+    r, a = _leg_in_front_of_wall()
+    det = _Fixed([[1.5, 0.0], [4.0, 1.0]], [0.9, 0.8])  # on the leg, on the wall
+    p = evaluation.Pipeline("gated", det, classifier="adaptive")
+    assert p.name == "gated_adaptive"
+    xy, c = p(r, a, 0.05, 25.0)
+    np.testing.assert_allclose(xy, [[1.5, 0.0]])
+    np.testing.assert_allclose(c, [0.9])
+    raw = evaluation.Pipeline("dr_spaam", det)(r, a, 0.05, 25.0)
+    assert len(raw[0]) == 2
+    with pytest.raises(ValueError):
+        evaluation.Pipeline("late", det)

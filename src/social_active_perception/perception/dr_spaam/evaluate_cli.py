@@ -29,7 +29,8 @@ from social_active_perception.perception import leg_classifier as lc
 from . import data, evaluation, metrics, sim_scans
 from .detector import Detector
 
-PIPELINE_CHOICES = ("dr_spaam", "hybrid", "hybrid_thesis", "hybrid_adaptive", "template", "drow3")
+PIPELINE_CHOICES = ("dr_spaam", "hybrid", "hybrid_thesis", "hybrid_adaptive", "hybrid_denoised", "gated",
+                    "gated_adaptive", "gated_denoised", "template", "drow3")
 DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
 RESULTS = package_path("docs", "RESULTS.md")
 SECTION = "## Detection"
@@ -37,7 +38,8 @@ SECTION = "## Detection"
 
 def make_pipeline(name: str, checkpoint: Optional[str], classifier: str = "thesis",
                   device: str = "cpu") -> evaluation.Pipeline:
-    """Pipeline by CLI name: ``hybrid`` uses ``classifier``; ``drow3`` = dr_spaam with the DROW3 model."""
+    """Pipeline by CLI name: ``hybrid`` / ``gated`` use ``classifier`` (``hybrid_<preset>``, ``gated_<preset>``
+    name their own); ``drow3`` = dr_spaam with the DROW3 model."""
     if name == "template":
         return evaluation.Pipeline("template", classifier=classifier)
     ck = checkpoint
@@ -49,8 +51,8 @@ def make_pipeline(name: str, checkpoint: Optional[str], classifier: str = "thesi
     det = Detector(checkpoint=ck, device=device)
     if name in ("dr_spaam", "drow3"):
         return evaluation.Pipeline("dr_spaam", det)
-    cls = name.split("_", 1)[1] if "_" in name else classifier
-    return evaluation.Pipeline("hybrid", det, classifier=cls)
+    kind, _, cls = name.partition("_")
+    return evaluation.Pipeline(kind, det, classifier=cls or classifier)
 
 
 def _fmt(v: Any, nd: int = 3) -> str:
@@ -67,7 +69,8 @@ def replace_section(text: str, section: str, body: str) -> str:
 
 
 def _gt_reader(bag: str, scan_topic: str, gt_topic: str, assign: str) -> List[data.LabelledScan]:
-    return data.read_labelled(bag, scan_topic, gt_topic, assign=assign)
+    with data.bag_file(bag) as path:  # a .zip is unzipped to a temporary folder
+        return data.read_labelled(path, scan_topic, gt_topic, assign=assign)
 
 
 def evaluate_one(argv: Sequence[str]) -> None:
@@ -139,6 +142,8 @@ def plot_pr(curves: Dict[str, Dict[str, np.ndarray]], path: str, title: str) -> 
 # --------------------------------------------------------------------------- full report
 HYBRID_PRESETS = ("thesis", "adaptive", "denoised")
 """Leg classifier presets whose scan_likely feeds the detector in the report's hybrid pipelines."""
+GATED_PRESETS = ("adaptive", "denoised")
+"""Leg classifier presets that gate the raw-scan detections in the report's ``gated`` pipelines."""
 TEMPLATE_PRESETS = ("thesis", "adaptive", "denoised", "approach")
 """Presets reported as template-only pipelines."""
 
@@ -171,7 +176,8 @@ def full_report(argv: Sequence[str]) -> None:
     dets = [(m, Detector(checkpoint=m)) for m in models]
 
     def pipes(det: Detector) -> List[evaluation.Pipeline]:
-        return [evaluation.Pipeline("dr_spaam", det)] + [evaluation.Pipeline("hybrid", det, c) for c in HYBRID_PRESETS]
+        return ([evaluation.Pipeline("dr_spaam", det)] + [evaluation.Pipeline("hybrid", det, c) for c in HYBRID_PRESETS]
+                + [evaluation.Pipeline("gated", det, c) for c in GATED_PRESETS])
 
     # data sets
     real_items = None
@@ -270,7 +276,10 @@ def full_report(argv: Sequence[str]) -> None:
              "Measured by `%s` (%.0f s, one CPU thread, torch %s; %s). Models: %s (cards in models/README.md). "
              "Pipelines: `dr_spaam` = the detector on the raw scan (\"DR-SPAAM only\"); `hybrid_<preset>` = the "
              "template leg classifier (preset `thesis`, `adaptive` or `denoised`, docs/RESULTS.md `## Approach`) and "
-             "the detector on its scan_likely (\"pre-processing + DR-SPAAM\", thesis 4.4); `template_<preset>` = the "
+             "the detector on its scan_likely (\"pre-processing + DR-SPAAM\", thesis 4.4); `gated_<preset>` = late "
+             "fusion, not in the thesis: the detector on the raw scan, keeping a detection only with a LIKELY or "
+             "UNDEFINED beam of the classifier within 0.3 m (the classifier vetoes what it rejects, the detector "
+             "keeps the whole scan's context); `template_<preset>` = the "
              "classifier's LIKELY groups alone; `dr_spaam+static` (real bag only) = DR-SPAAM with its confidences "
              "scaled by (1 - share of the detection's points on static scene), the scene kept in the odom frame from "
              "the bag's tf (perception/static_scene.py; a person standing still for 2 s becomes scene too, so it is "
@@ -394,7 +403,8 @@ def detect_main(argv: Optional[List[str]] = None) -> None:
 
     torch.set_num_threads(1)
     p = make_pipeline(args.pipeline, args.checkpoint, args.classifier)
-    scans = data.read_scans(args.bag, args.scan_topic)
+    with data.bag_file(args.bag) as path:  # a .zip is unzipped to a temporary folder
+        scans = data.read_scans(path, args.scan_topic)
     lines = []
     for s in scans:  # loop over scans
         xy, conf = p(s.ranges, s.angles, s.range_min, s.range_max)

@@ -6,7 +6,11 @@ Pipelines (:class:`Pipeline`), all on one scan in its own frame:
 - ``hybrid``: the template leg classifier (preset ``thesis`` or ``adaptive``) and the detector on
   its ``scan_likely`` ("pre-processing + DR-SPAAM", the thesis' choice);
 - ``template``: the classifier alone, LIKELY group centres with their Eq 4.5 score divided by the
-  template's peak as confidence.
+  template's peak as confidence;
+- ``gated`` (beyond the thesis, late fusion): the detector on the raw scan, keeping only the
+  detections with a LIKELY or UNDEFINED beam of the classifier within :data:`GATE_RADIUS`; the
+  classifier vetoes detections on what it rejects (walls, big segments) instead of blanking the
+  detector's input, so DR-SPAAM keeps the context of the whole scan.
 
 Protocols:
 
@@ -42,14 +46,30 @@ CONF_THRESH = 0.35
 """Thesis: detections published by the node need this confidence."""
 TABLE_RADIUS = 0.5
 """Association radius (m) of the thesis-style tables."""
+GATE_RADIUS = 0.3
+"""Pipeline ``gated``: a detection needs a LIKELY / UNDEFINED beam this close (m, scan frame)."""
+PIPELINE_KINDS = ("dr_spaam", "hybrid", "template", "gated")
+
+
+def gate_detections(xy: Any, conf: Any, leg_points: Any, radius: float = GATE_RADIUS
+                    ) -> Tuple[np.ndarray, np.ndarray]:
+    """Detections (K, 2) + confidences (K,) with at least one of ``leg_points`` (M, 2) within ``radius`` (m)."""
+    d_xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    c = np.asarray(conf, dtype=np.float64).reshape(-1)
+    pts = np.asarray(leg_points, dtype=np.float64).reshape(-1, 2)
+    if d_xy.shape[0] == 0 or pts.shape[0] == 0:
+        return d_xy[:0], c[:0]
+    d2 = (d_xy[:, None, 0] - pts[None, :, 0]) ** 2 + (d_xy[:, None, 1] - pts[None, :, 1]) ** 2
+    keep = d2.min(axis=1) < radius * radius
+    return d_xy[keep], c[keep]
 
 
 class Pipeline:
-    """One detection pipeline (see the module docstring); ``kind`` in dr_spaam / hybrid / template."""
+    """One detection pipeline (see the module docstring); ``kind`` in :data:`PIPELINE_KINDS`."""
 
     def __init__(self, kind: str, detector: Any = None, classifier: str = "thesis"):
-        if kind not in ("dr_spaam", "hybrid", "template"):
-            raise ValueError("pipeline must be dr_spaam, hybrid or template, got %r" % kind)
+        if kind not in PIPELINE_KINDS:
+            raise ValueError("pipeline must be one of %s, got %r" % (", ".join(PIPELINE_KINDS), kind))
         if kind != "template" and detector is None:
             raise ValueError("pipeline %s needs a detector" % kind)
         self.kind = kind
@@ -87,7 +107,12 @@ class Pipeline:
             peak = lc.template_score(np.array([self.params.template.mu_r]), self.params.template)[0]
             return cs.centers[sel].astype(np.float64), (cs.scores[sel] / peak).astype(np.float64)
         t0 = time.perf_counter()
-        out = self.detector.detect(cs.likely_ranges, a, range_min, range_max)
+        if self.kind == "gated":
+            xy, conf = self.detector.detect(r, a, range_min, range_max)
+            legs = cs.points[(cs.labels == lc.LABEL_LIKELY) | (cs.labels == lc.LABEL_UNDEFINED)]
+            out = gate_detections(xy, conf, legs)
+        else:
+            out = self.detector.detect(cs.likely_ranges, a, range_min, range_max)
         self.ms_detector.append(1e3 * (time.perf_counter() - t0))
         return out
 
