@@ -41,6 +41,19 @@ def test_actions_to_first_and_max():
     assert math.isnan(metrics.actions_to_first({"first_found_action": {}}))
 
 
+def test_paired_difference_by_hand():
+    # differences 0.1, 0.2, 0.3 on the common seeds "1", "2", "3" ("4" has no partner)
+    a = {"1": 0.5, "2": 0.6, "3": 0.9, "4": 1.0}
+    b = {"1": 0.4, "2": 0.4, "3": 0.6}
+    d = metrics.paired_difference(a, b)
+    # mean 0.2, sample sd 0.1, t(0.975, 2) = 4.302653, half width 4.302653 * 0.1 / sqrt(3) = 0.248414
+    assert d["n"] == 3 and d["mean"] == pytest.approx(0.2)
+    assert d["low"] == pytest.approx(0.2 - 0.248414, abs=1e-6) and d["high"] == pytest.approx(0.448414, abs=1e-6)
+    one = metrics.paired_difference({"1": 1.0}, {"1": 0.5})
+    assert one["n"] == 1 and one["mean"] == 0.5 and math.isnan(one["low"])
+    assert metrics.paired_difference({}, {"1": 0.5})["n"] == 0
+
+
 def test_correlation_of_a_perfect_line():
     d = np.linspace(1, 6, 20)
     c = metrics.distance_confidence_correlation(np.stack([d, 0.97 - 0.04 * d], axis=1))
@@ -208,6 +221,21 @@ def test_summary_and_goal_checks():
         "conf_thresh": 0.35, "max_actions": 15, "airport_budget": 120.0,
         "confirmation": experiments.load_confirmation_config().to_dict()}, [])
     assert "| **no** |" in md and "tracked rule" in md and "How to read these numbers:" in md
+    assert md.startswith("## Experiments (thesis chapter 6)\n")
+    md2 = experiments.results_markdown(s, "run_experiments --x", {
+        "detection": "drspaam", "checkpoint": "m.pt", "hybrid": True, "classifier": "denoised",
+        "policy_preset": "social", "conf_thresh": 0.35, "max_actions": 15, "airport_budget": 120.0,
+        "confirmation": experiments.load_confirmation_config().to_dict()}, [], section="Experiments: hybrid")
+    assert md2.startswith("## Experiments: hybrid\n") and "drspaam (m.pt) on the leg classifier's scan_likely" in md2
+
+
+def test_detection_description_and_section_slug():
+    raw = experiments.detection_description({"detection": "drspaam", "checkpoint": "a.pt", "hybrid": False})
+    assert raw == 'drspaam (a.pt) on the raw scan ("DR-SPAAM only", `--raw`)'
+    assert experiments.detection_description({"detection": "template"}).startswith("template")
+    assert experiments.section_slug("Experiments: the thesis' hybrid detection") == \
+        "experiments_the_thesis_hybrid_detection"
+    assert experiments.section_slug("::") == "section"
 
 
 def test_make_policy_presets_and_same_action_count():
@@ -224,3 +252,22 @@ def test_make_policy_presets_and_same_action_count():
             recs.append(r)
     sa = experiments.summarize(recs)["same_actions"]["lab"]["deterministic"]
     assert sa == {"pairs": 2, "identical": 1, "first_identical": 1}
+
+
+def test_airport_goal_needs_the_paired_interval_above_zero():
+    def cfg(values):
+        ms = metrics.mean_std(list(values.values()))
+        both = {"fraction_found": ms, "fraction_found_by_seed": values}
+        return {"any": both, "tracked": both}
+
+    base = {"0": 0.40, "1": 0.50, "2": 0.60}
+    summary = {"configs": {
+        "airport/airport_terminal/-/nearest": cfg(base),
+        "airport/airport_terminal/DANGER/deterministic": cfg({"0": 0.50, "1": 0.60, "2": 0.70}),  # +0.1 on every seed
+        "airport/airport_terminal/DISCOVER/deterministic": cfg({"0": 0.70, "1": 0.35, "2": 0.60}),  # +0.05 on average
+    }}
+    checks = {g: (v, ok) for g, v, ok in experiments.goal_checks(summary)}
+    danger = checks["airport: fraction of people found higher than every baseline (any rule, deterministic DANGER)"]
+    discover = checks["airport: fraction of people found higher than every baseline (any rule, deterministic DISCOVER)"]
+    assert danger[1] is True and "paired difference +0.100" in danger[0]
+    assert discover[1] is False and "not distinguishable" in discover[0]  # higher mean, interval [-0.53, +0.63]

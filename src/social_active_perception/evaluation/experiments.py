@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -317,7 +318,9 @@ def summarize(records: List[Dict[str, Any]]) -> Dict[str, Any]:
                       and r["n_true_people"] > 0]
                 firsts = [metrics.actions_to_first(r, rule) for r in rs]
                 per[scenario] = dict(metrics.mean_std([f for f in firsts if not np.isnan(f)]), runs=len(rs),
-                                     never=sum(1 for f in firsts if np.isnan(f)))
+                                     never=sum(1 for f in firsts if np.isnan(f)),
+                                     by_run={"%s/%s" % (r["world"], r["seed"]): f for r, f in zip(rs, firsts)
+                                             if not np.isnan(f)})
             if any(per[sc]["runs"] for sc in SCENARIOS):
                 out["first_detection"].setdefault(suite, {})[policy] = dict(per, rule=rule)
             # do the scenarios behave differently at all? same world and seed, same action sequence?
@@ -436,10 +439,18 @@ def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]
             fd = summary.get("first_detection", {}).get(suite, {}).get(policy)
             if fd and all(fd[sc]["runs"] for sc in SCENARIOS):
                 a, b = fd["DANGER"]["mean"], fd["DISCOVER"]["mean"]
+                # paired by (world, seed): both scenarios start from the same world draw
+                diff = metrics.paired_difference(fd["DANGER"].get("by_run") or {}, fd["DISCOVER"].get("by_run") or {})
+                paired = ("; paired DANGER - DISCOVER %+.2f [95%% CI %+.2f, %+.2f] over %d runs%s"
+                          % (diff["mean"], diff["low"], diff["high"], diff["n"],
+                             "" if not diff["low"] <= 0 <= diff["high"] else ", not distinguishable")
+                          if diff["n"] >= 2 else "")
                 out.append(("lab: DANGER reaches its first detection in fewer actions than DISCOVER (%s)" % tag,
-                            "DANGER %.2f +- %.2f vs DISCOVER %.2f +- %.2f actions (%d / %d runs)"
+                            "DANGER %.2f +- %.2f vs DISCOVER %.2f +- %.2f actions (%d / %d runs)%s"
                             % (a, fd["DANGER"]["std"], b, fd["DISCOVER"]["std"], fd["DANGER"]["runs"],
-                               fd["DISCOVER"]["runs"]), bool(a < b)))
+                               fd["DISCOVER"]["runs"], paired),
+                            # met = fewer on average, and the paired interval below zero when there is one
+                            bool(a < b and not (diff["n"] >= 2 and diff["high"] >= 0))))
     air = {k: v for k, v in confs.items() if k.startswith("airport/")}
     for rule in RULES:
         det = {k: v[rule]["fraction_found"] for k, v in air.items() if k.split("/")[3].startswith("deterministic")}
@@ -448,25 +459,46 @@ def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]
         if not det or not base:
             continue
         best = max(base.items(), key=lambda kv: kv[1]["mean"])
+        by_seed = {k: v[rule].get("fraction_found_by_seed") or {} for k, v in air.items()}
         for k, v in sorted(det.items()):
+            diff = metrics.paired_difference(by_seed[k], by_seed[best[0]])
+            paired = ("; paired difference %+.3f [95%% CI %+.3f, %+.3f] over %d seeds%s"
+                      % (diff["mean"], diff["low"], diff["high"], diff["n"],
+                         "" if not diff["low"] <= 0 <= diff["high"] else ", not distinguishable")
+                      if diff["n"] >= 2 else "")
             out.append(("airport: fraction of people %s higher than every baseline (%s rule, %s %s)"
                         % ("found" if rule == "any" else "confirmed", rule, k.split("/")[3], k.split("/")[2]),
-                        "%.3f +- %.3f; best baseline %s %.3f +- %.3f" % (v["mean"], v["std"], best[0].split("/")[3],
-                                                                         best[1]["mean"], best[1]["std"]),
-                        bool(v["mean"] > best[1]["mean"])))
+                        "%.3f +- %.3f; best baseline %s %.3f +- %.3f%s" % (
+                            v["mean"], v["std"], best[0].split("/")[3], best[1]["mean"], best[1]["std"], paired),
+                        # met = higher, and by more than the paired 95 % interval when there is one
+                        bool(v["mean"] > best[1]["mean"] and not (diff["n"] >= 2 and diff["low"] <= 0))))
     return out
 
 
-def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str]) -> str:
+DEFAULT_SECTION = "Experiments (thesis chapter 6)"
+"""Title of the docs/RESULTS.md section ``run_experiments`` rewrites (``--section`` picks another)."""
+
+
+def detection_description(opts: Dict[str, Any]) -> str:
+    """How the runs detected people, for the report: model and which scan it saw."""
+    if opts["detection"] == "template":
+        return "template (leg classifier pairs, no network)"
+    where = ("on the leg classifier's scan_likely (the thesis' hybrid \"pre-processing + DR-SPAAM\")"
+             if opts.get("hybrid", True) else "on the raw scan (\"DR-SPAAM only\", `--raw`)")
+    return "drspaam (%s) %s" % (opts["checkpoint"], where)
+
+
+def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str],
+                     section: str = DEFAULT_SECTION, md_dir: Optional[str] = None) -> str:
+    """The Markdown section of a campaign; ``images`` are linked relative to ``md_dir`` (default docs/)."""
     confs = summary["configs"]
     c = opts["confirmation"]
-    lines = ["## Experiments (thesis chapter 6)", "",
+    lines = ["## " + section, "",
              "Produced by `%s` (%s). Detection: %s, leg classifier preset %s, policy preset %s, detection threshold "
              "%.2f. Tracked rule (config/policy.yaml `confirmation`): a person is confirmed once a map-frame track "
              "(one-to-one, gate %.2f m) was detected in >= %d perception windows, from robot positions >= %.2f m "
              "apart, with median confidence >= %.2f and in >= %.0f%% of the windows it was in the field of view."
-             % (command, time.strftime("%Y-%m-%d"), opts["detection"] + ("" if opts["detection"] == "template"
-                                                                          else " (%s)" % opts["checkpoint"]),
+             % (command, time.strftime("%Y-%m-%d"), detection_description(opts),
                 opts["classifier"], opts["policy_preset"], opts["conf_thresh"], c["gate"], c["min_snapshots"],
                 c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]), ""]
     checks = goal_checks(summary)
@@ -599,10 +631,15 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
               "policy that makes more, shorter moves gets more windows per run and more second viewpoints "
               "(see the per-policy line above).", ""]
     for p in images:
-        rel = os.path.relpath(p, os.path.join(PACKAGE_ROOT, "docs"))
+        rel = os.path.relpath(p, md_dir or os.path.join(PACKAGE_ROOT, "docs"))
         lines.append("![%s](%s)" % (os.path.basename(p), rel))
     lines.append("")
     return "\n".join(lines)
+
+
+def section_slug(title: str) -> str:
+    """File-name-safe lower-case form of a section title ("Experiments: hybrid" -> "experiments_hybrid")."""
+    return "_".join("".join(ch if ch.isalnum() else " " for ch in title.lower()).split()) or "section"
 
 
 def replace_section(path: str, title: str, body: str) -> None:
@@ -643,7 +680,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments/<timestamp>)")
     ap.add_argument("--results-md", default=os.path.join(PACKAGE_ROOT, "docs", "RESULTS.md"),
-                    help="Markdown file whose '## Experiments' section is rewritten ('' = none)")
+                    help="Markdown file whose '## <section>' is rewritten ('' = none)")
+    ap.add_argument("--section", default=DEFAULT_SECTION,
+                    help="title of that section (default %(default)r); another title keeps the main section and "
+                         "puts its plots in docs/img/experiments/<slug>/")
     args = ap.parse_args(argv)
     if args.detection == "drspaam" and not args.checkpoint:
         ap.error("--detection drspaam needs --checkpoint")
@@ -693,7 +733,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     atomic_write_json(os.path.join(out, "summary.json"), summary)
     images = plot(summary, records, out)
     if args.results_md:
-        img_dir = os.path.join(PACKAGE_ROOT, "docs", "img", "experiments")
+        # plots beside the Markdown file (docs/img/experiments for docs/RESULTS.md)
+        img_dir = os.path.join(os.path.dirname(os.path.abspath(args.results_md)), "img", "experiments")
+        if args.section != DEFAULT_SECTION:
+            img_dir = os.path.join(img_dir, section_slug(args.section))
         os.makedirs(img_dir, exist_ok=True)
         kept = []
         for p in images:
@@ -704,9 +747,10 @@ def main(argv: Optional[List[str]] = None) -> int:
 
             atomic_write_bytes(dst, data)
             kept.append(dst)
-        command = "run_experiments " + " ".join(argv if argv is not None else sys.argv[1:])
-        replace_section(args.results_md, "## Experiments (thesis chapter 6)",
-                        results_markdown(summary, command.strip(), opts, kept))
+        command = "run_experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+        replace_section(args.results_md, "## " + args.section,
+                        results_markdown(summary, command.strip(), opts, kept, args.section,
+                                         os.path.dirname(os.path.abspath(args.results_md))))
     print("[run_experiments] summary: %s" % os.path.join(out, "summary.json"))
     for key, both in summary["configs"].items():
         print("  %-58s any: found %s false %s | tracked: found %s false %s" % (

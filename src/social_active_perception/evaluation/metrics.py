@@ -87,6 +87,9 @@ def summarize_config(results: List[Dict[str, Any]], rule: str = "any") -> Dict[s
         "runs_with_false_people": sum(1 for f in fps if f > 0),
         "false_people_objects": objects,  # summed over the runs: obstacle kind next to each false person
         "fraction_found": mean_std([f / float(n_true) for f in found]) if n_true else mean_std([]),
+        # per seed, for paired comparisons between policies run on the same seeds
+        "fraction_found_by_seed": ({str(r["seed"]): f / float(n_true) for r, f in zip(results, found)}
+                                   if n_true and all("seed" in r for r in results) else {}),
         "actions_total": mean_std([r["actions"] for r in results]),
         "actions_to_first_detection": mean_std(firsts),
         "actions_to_max_people": mean_std(maxes),
@@ -95,6 +98,24 @@ def summarize_config(results: List[Dict[str, Any]], rule: str = "any") -> Dict[s
         "distance_m": mean_std([r["distance"] for r in results]),
         "collisions": mean_std([r["collisions"] for r in results]),
     }
+
+
+def paired_difference(a: Dict[str, float], b: Dict[str, float], level: float = 0.95) -> Dict[str, float]:
+    """Mean of ``a[k] - b[k]`` over the keys (seeds) both have, with a Student-t ``level`` interval.
+
+    Returns ``{"n", "mean", "low", "high"}`` (NaN bounds with fewer than two pairs). Same seeds ->
+    same world draws, so the pairing removes the seed-to-seed spread both policies share.
+    """
+    keys = sorted(set(a) & set(b))
+    d = np.array([float(a[k]) - float(b[k]) for k in keys], dtype=float)
+    if d.size == 0:
+        return {"n": 0, "mean": float("nan"), "low": float("nan"), "high": float("nan")}
+    if d.size < 2:
+        return {"n": 1, "mean": float(d[0]), "low": float("nan"), "high": float("nan")}
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.5 + 0.5 * level, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size))
+    return {"n": int(d.size), "mean": float(d.mean()), "low": float(d.mean() - half), "high": float(d.mean() + half)}
 
 
 def distance_confidence_correlation(pairs: Sequence[Sequence[float]]) -> Dict[str, float]:
