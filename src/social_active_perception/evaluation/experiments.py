@@ -488,6 +488,18 @@ def detection_description(opts: Dict[str, Any]) -> str:
     return "drspaam (%s) %s" % (opts["checkpoint"], where)
 
 
+PRESET_NOTES: Dict[str, str] = {
+    "social": "= Table 5.23 (approach 3.6 m, random step 1.0 m) + map-aware goals (future work 7.2)",
+    "table_5_23": "= Table 5.23 exactly, goals not checked against the map",
+    "thesis_examples": "= the worked examples of 5.6.3 (approach 1.2 m, random step 0.5 m)",
+    "social_saturating": "= social with the saturating group utility (not thesis), so that the scenario "
+                         "priorities of Eq 5.8 can change the choice",
+    "social_confirm": "= social, and in DANGER a detected person not yet confirmed by the tracked rule is "
+                      "approached first (not thesis: DANGER works on the people it has seen)",
+}
+"""One line per policy preset for the report (what it changes)."""
+
+
 def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str],
                      section: str = DEFAULT_SECTION, md_dir: Optional[str] = None) -> str:
     """The Markdown section of a campaign; ``images`` are linked relative to ``md_dir`` (default docs/)."""
@@ -629,7 +641,13 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
               "catch it within the 0.35 m gate (`max_speed` 0; column *walking / not walking*), and the static "
               "robot confirms nobody by construction. Every window costs the same 1 s of standing still; a "
               "policy that makes more, shorter moves gets more windows per run and more second viewpoints "
-              "(see the per-policy line above).", ""]
+              "(see the per-policy line above).",
+              "- *met* for the comparative goals (DANGER vs DISCOVER, policy vs the best baseline) needs the "
+              "paired 95% interval (Student t over the runs that share world and seed) to exclude zero; a better "
+              "mean inside the spread is reported as *not distinguishable*."]
+    presets = [opts["policy_preset"]] + list(opts.get("compare_presets") or [])
+    lines += ["- Policy presets (config/policy.yaml `presets`): " + "; ".join(
+        "`%s` %s" % (name, PRESET_NOTES.get(name, "")) for name in presets) + ".", ""]
     for p in images:
         rel = os.path.relpath(p, md_dir or os.path.join(PACKAGE_ROOT, "docs"))
         lines.append("![%s](%s)" % (os.path.basename(p), rel))
