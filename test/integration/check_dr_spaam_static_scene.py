@@ -23,6 +23,7 @@ from sensor_msgs.msg import LaserScan
 from social_active_perception.msg import DetectedPeople
 from social_active_perception.ros.grid_msgs import quaternion_from_yaw
 from social_active_perception.ros.synthetic_scan import ANGLE_INC, ANGLE_MIN, N
+from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
 
 PKG = "social_active_perception"
 LEGS = ((1.5, 0.15, 0.06), (1.5, -0.15, 0.06))
@@ -33,19 +34,7 @@ RATE = 10.0
 
 
 def leg_ranges() -> np.ndarray:
-    a = ANGLE_MIN + ANGLE_INC * np.arange(N)
-    d = np.stack([np.cos(a), np.sin(a)], axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_wall = WALL_X / d[:, 0]
-    out = np.where(t_wall > 0, t_wall, np.inf)
-    for cx, cy, r in LEGS:
-        b = d @ np.array([cx, cy])
-        disc = b * b - (cx * cx + cy * cy - r * r)
-        with np.errstate(invalid="ignore"):
-            t = b - np.sqrt(disc)
-        out = np.where((disc >= 0) & (t > 0) & (t < out), t, out)
-    out[out > 25.0] = np.inf
-    return out.astype(np.float32)
+    return wall_and_circles_ranges(ANGLE_MIN + ANGLE_INC * np.arange(N), WALL_X, LEGS, max_range=25.0)
 
 
 class Collector:

@@ -9,6 +9,7 @@ import pytest
 from social_active_perception.perception.dr_spaam import data, evaluation
 from social_active_perception.perception.dr_spaam.detector import Detector
 from social_active_perception.perception.dr_spaam.evaluate_cli import replace_section
+from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
 
 
 def test_apply_fov_keeps_bearings_inside_the_window():
@@ -125,16 +126,9 @@ def test_gate_detections_keeps_only_detections_near_leg_points():
 
 
 def _leg_in_front_of_wall(n=626, inc=0.005774, leg=(1.5, 0.0), radius=0.07, wall_x=4.0):
-    """Ranges (n,) of a wall x = wall_x and one leg circle in front of it (exact ray intersections)."""
+    """Ranges (n,) and angles of a wall x = wall_x and one leg circle in front of it (exact ray casts)."""
     a = -0.5 * (n - 1) * inc + inc * np.arange(n)
-    r = wall_x / np.maximum(np.cos(a), 1e-6)
-    r = np.where(np.abs(a) < 1.2, r, np.inf)  # the wall ends: no return beyond
-    cx, cy = leg
-    b = cx * np.cos(a) + cy * np.sin(a)
-    disc = b * b - (cx * cx + cy * cy - radius * radius)
-    hit = disc >= 0
-    r = np.where(hit, np.minimum(r, b - np.sqrt(np.maximum(disc, 0.0))), r)
-    return r.astype(np.float32), a
+    return wall_and_circles_ranges(a, wall_x, [(leg[0], leg[1], radius)]), a
 
 
 def test_gated_pipeline_vetoes_a_detection_on_the_wall():

@@ -24,6 +24,7 @@ from social_active_perception.ros.static_scene_filter import (
     read_settings,
     scan_points_fixed,
 )
+from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
 
 ANGLE_MIN, ANGLE_INC, N = -1.80437970161, 0.00577401509508, 626
 ANGLES = ANGLE_MIN + ANGLE_INC * np.arange(N)
@@ -80,19 +81,7 @@ def test_scan_points_fixed_keeps_valid_returns_and_transforms_them():
 # ---------------------------------------------------------------------------------- rescoring
 def _ranges(circles_laser, wall_x=None):
     """Ranges of circles (cx, cy, r) in the laser frame over the TIAGo geometry (+ an optional wall x = wall_x)."""
-    d = np.stack([np.cos(ANGLES), np.sin(ANGLES)], axis=1)
-    out = np.full(N, np.inf)
-    if wall_x is not None:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = wall_x / d[:, 0]
-        out = np.where(t > 0, t, out)
-    for cx, cy, r in circles_laser:
-        b = d @ np.array([cx, cy])
-        disc = b * b - (cx * cx + cy * cy - r * r)
-        with np.errstate(invalid="ignore"):
-            t = b - np.sqrt(disc)
-        out = np.where((disc >= 0) & (t > 0) & (t < out), t, out)
-    return out.astype(np.float32)
+    return wall_and_circles_ranges(ANGLES, wall_x, circles_laser, max_range=25.0)
 
 
 def _to_laser(p_fixed, pose):

@@ -154,3 +154,14 @@ def test_laser_mount_offset_in_base_footprint():
 def test_laser_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         LaserConfig(**bad)
+
+
+def test_wall_and_circles_ranges_exact():
+    from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
+
+    r = wall_and_circles_ranges(np.array([0.0, 0.5, 1.6]), 4.0, [(1.0, 0.0, 0.06)])
+    assert r.dtype == np.float32
+    np.testing.assert_allclose(r[:2], [0.94, 4.0 / np.cos(0.5)], rtol=1e-6)  # leg front, wall
+    assert np.isinf(r[2])  # beyond 90 deg: behind the wall's line
+    far = wall_and_circles_ranges(np.array([1.5]), 4.0, None, max_range=25.0)
+    assert np.isinf(far[0])  # 4 / cos(1.5) = 56.5 m > 25 m

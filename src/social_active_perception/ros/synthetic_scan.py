@@ -9,6 +9,8 @@ import numpy as np
 import rospy
 from sensor_msgs.msg import LaserScan
 
+from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
+
 ANGLE_MIN, ANGLE_INC, N = -1.80437970161, 0.00577401509508, 626
 LEG = (1.0, 0.0, 0.06)
 POLE = (1.0, 0.5, 0.02)
@@ -16,20 +18,9 @@ WALL_X = 4.0
 
 
 def synthetic_ranges() -> np.ndarray:
+    """The fixed scene's ranges (N,) over the Listing 5.1 beams (inf beyond 25 m)."""
     a = ANGLE_MIN + ANGLE_INC * np.arange(N)
-    d = np.stack([np.cos(a), np.sin(a)], axis=1)
-    out = np.full(N, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_wall = WALL_X / d[:, 0]
-    out = np.where(t_wall > 0, t_wall, out)
-    for cx, cy, r in (LEG, POLE):
-        b = d @ np.array([cx, cy])
-        disc = b * b - (cx * cx + cy * cy - r * r)
-        with np.errstate(invalid="ignore"):
-            t = b - np.sqrt(disc)
-        out = np.where((disc >= 0) & (t > 0) & (t < out), t, out)
-    out[out > 25.0] = np.inf
-    return out.astype(np.float32)
+    return wall_and_circles_ranges(a, WALL_X, (LEG, POLE), max_range=25.0)
 
 
 def make_scan(ranges=None, frame: str = "base_laser_link") -> LaserScan:

@@ -220,3 +220,18 @@ def raycast(origin, angle_min: float, angle_increment: float, n_beams: int, segm
 
     best[best > max_range] = np.inf
     return best
+
+
+def wall_and_circles_ranges(angles, wall_x: Optional[float] = None, circles=None,
+                            max_range: float = 25.0) -> np.ndarray:
+    """Ranges (B,) float32 of a scanner at the origin of its own frame, for test and demo scenes.
+
+    The scene: an optional straight wall ``x = wall_x`` (m) and ``circles`` (C, 3) ``[cx, cy, r]``
+    (legs, poles), all in the scanner frame; beam ``angles`` (B,) rad. ``inf`` where nothing is hit
+    within ``max_range`` (m), the LaserScan convention for "no return".
+    """
+    segs = None
+    if wall_x is not None:  # long enough: a hit within max_range has |y| <= max_range
+        segs = np.array([[wall_x, -max_range, wall_x, max_range]], dtype=float)
+    circ = None if circles is None else np.asarray(circles, dtype=float).reshape(-1, 3)
+    return raycast_dense((0.0, 0.0), angles, segs, circ, max_range=max_range).astype(np.float32)
