@@ -10,6 +10,8 @@ stride: null               # run the network on every k-th beam; null = the chec
 nms_radius: 0.5            # m, published NMS distance between detections
 min_confidence: 0.0        # votes below this are dropped before NMS (0 = published: keep all)
 conf_thresh: 0.35          # thesis: detections published by the node need this confidence
+veto_preset: ""            # node: "" off, else a leg classifier preset whose long groups veto detections (perception/fusion.py)
+veto_extent: 1.0           # m, node: a group longer than this is no person's legs (veto_preset)
 threads: 1                 # torch CPU threads of the node (benchmarks use 1); 0 = torch's default (all cores)
 fuse_batchnorm: true       # fold BN into the convs for inference (same outputs, faster)
 seed: 0                    # initialisation seed of an untrained network (no checkpoint)

@@ -19,6 +19,7 @@
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="detection confidence threshold (thesis 0.35)"/>
   <arg name="static_scene" default="false" doc="detector option: scale confidences down on static scene (perception.launch)"/>
+  <arg name="veto_preset" default="" doc="detector option with hybrid:=false: leg classifier preset whose long groups veto detections (perception.launch); empty = off"/>
   <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
 
   <include file="$(find social_active_perception)/launch/perception.launch">
@@ -29,6 +30,7 @@
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="conf_thresh" value="$(arg conf_thresh)"/>
     <arg name="static_scene" value="$(arg static_scene)"/>
+    <arg name="veto_preset" value="$(arg veto_preset)"/>
     <arg name="respawn" value="$(arg respawn)"/>
   </include>
 

@@ -18,6 +18,8 @@
   <arg name="conf_thresh" default="0.35" doc="minimum confidence of a published detection (thesis 0.35)"/>
   <arg name="static_scene" default="false"
        doc="detector option: scale confidences down on static scene (occupancy-age grid in odom from tf; a person standing still 2 s becomes scene too)"/>
+  <arg name="veto_preset" default=""
+       doc="detector option with hybrid:=false: a leg classifier preset whose groups longer than 1 m (walls) veto detections (late fusion, docs/RESULTS.md veto_*); empty = off"/>
   <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
 
   <node pkg="social_active_perception" type="leg_classifier_node" name="leg_classifier" output="screen"
@@ -32,6 +34,7 @@
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="conf_thresh" value="$(arg conf_thresh)"/>
     <param name="static_scene" value="$(arg static_scene)"/>
+    <param name="veto_preset" value="$(arg veto_preset)" type="str"/>
     <remap if="$(arg hybrid)" from="scan" to="scan_likely"/>
     <remap unless="$(arg hybrid)" from="scan" to="$(arg scan)"/>
   </node>

@@ -23,6 +23,7 @@
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
   <arg name="conf_thresh" default="0.35" doc="minimum detection confidence (thesis 0.35)"/>
   <arg name="static_scene" default="false" doc="detector option: scale confidences down on static scene (perception.launch)"/>
+  <arg name="veto_preset" default="" doc="detector option with hybrid:=false: leg classifier preset whose long groups veto detections (perception.launch); empty = off"/>
   <arg name="dry_run" default="false" doc="only perceive and publish decisions: no goal is sent to move_base"/>
   <arg name="max_actions" default="20"/>
   <arg name="max_time" default="600.0" doc="s"/>
@@ -43,6 +44,7 @@
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="conf_thresh" value="$(arg conf_thresh)"/>
     <arg name="static_scene" value="$(arg static_scene)"/>
+    <arg name="veto_preset" value="$(arg veto_preset)"/>
   </include>
 
   <node pkg="social_active_perception" type="policy_node" name="active_perception_policy" output="screen">

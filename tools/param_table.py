@@ -36,7 +36,8 @@ READERS: Dict[str, Tuple[str, str]] = {
     "leg_template_calibrated.yaml": ("`leg_classifier_node`", "alternative to leg_classifier.yaml "
                                      "(`classifier_config:=`), written by `calibrate_template`"),
     "detector.yaml": ("`dr_spaam_node`", "`Detector.from_config` (node parameter `~config`); the node's own "
-                      "`~conf_thresh`, `~checkpoint`, `~preset`, `~stride`, `~nms_radius` override it; "
+                      "`~conf_thresh`, `~checkpoint`, `~preset`, `~stride`, `~nms_radius`, `~threads`, `~veto_preset`, "
+                      "`~veto_extent` override it; "
                       "`static_scene/...` is the node's (`ros/static_scene_filter.py`), overridden by "
                       "`~static_scene` (= `enabled`), `~fixed_frame`, `~tf_timeout`, `~static_scene_<key>`"),
     "navigation.yaml": ("`nav_server_node`", "loaded into `~` (`rosparam load`, nav_server.launch; simulation only)"),

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from social_active_perception.perception import fusion
 from social_active_perception.perception.dr_spaam import data, evaluation
 from social_active_perception.perception.dr_spaam.detector import Detector
 from social_active_perception.perception.dr_spaam.evaluate_cli import replace_section
@@ -116,12 +117,12 @@ def test_static_scene_pipeline_suppresses_a_detection_on_static_scene():
 
 
 def test_gate_detections_keeps_only_detections_near_leg_points():
-    xy, c = evaluation.gate_detections([[1.0, 0.0], [3.0, 0.0]], [0.9, 0.8], [[1.2, 0.1], [5.0, 5.0]], radius=0.3)
+    xy, c = fusion.gate_detections([[1.0, 0.0], [3.0, 0.0]], [0.9, 0.8], [[1.2, 0.1], [5.0, 5.0]], radius=0.3)
     np.testing.assert_array_equal(xy, [[1.0, 0.0]])  # 0.224 m from a leg point; the other is 2.0 m away
     np.testing.assert_array_equal(c, [0.9])
-    xy0, c0 = evaluation.gate_detections([[1.0, 0.0]], [0.9], np.zeros((0, 2)))
+    xy0, c0 = fusion.gate_detections([[1.0, 0.0]], [0.9], np.zeros((0, 2)))
     assert xy0.shape == (0, 2) and c0.shape == (0,)
-    xy1, c1 = evaluation.gate_detections(np.zeros((0, 2)), [], [[1.0, 0.0]])
+    xy1, c1 = fusion.gate_detections(np.zeros((0, 2)), [], [[1.0, 0.0]])
     assert xy1.shape == (0, 2) and c1.shape == (0,)
 
 
@@ -143,3 +144,25 @@ def test_gated_pipeline_vetoes_a_detection_on_the_wall():
     assert len(raw[0]) == 2
     with pytest.raises(ValueError):
         evaluation.Pipeline("late", det)
+
+
+def test_veto_pipeline_drops_only_detections_on_long_groups():
+    from social_active_perception.perception import leg_classifier as lc
+
+    r, a = _leg_in_front_of_wall()
+    cs = lc.classify_scan(r, float(a[0]), float(a[1] - a[0]), 0.05, 25.0, lc.PRESETS["denoised"])
+    long_ = fusion.long_group_beams(cs)
+    leg_beams = np.abs(a) < math.atan2(0.07, 1.5)  # the leg subtends +-2.7 deg at 1.5 m
+    assert not long_[leg_beams].any()  # the leg's beams: a short group
+    assert long_[(np.abs(a) > 0.3) & (np.abs(a) < 1.0)].all()  # the wall in front: long groups
+    # (at grazing angles the beam spacing on the wall exceeds the grouping distance: short fragments)
+    det = _Fixed([[1.5, 0.0], [4.0, 1.0], [2.5, 1.0]], [0.9, 0.8, 0.7])  # leg, wall, free space
+    p = evaluation.Pipeline("veto", det, classifier="denoised")
+    assert p.name == "veto_denoised"
+    xy, c = p(r, a, 0.05, 25.0)
+    np.testing.assert_allclose(xy, [[1.5, 0.0]])
+    np.testing.assert_allclose(c, [0.9])
+    # with a huge extent nothing is long: the wall detection survives, free space still has no support
+    xy2, _ = fusion.gate_detections(det.xy, det.conf,
+                                        cs.points[np.all(np.isfinite(cs.points), 1) & ~fusion.long_group_beams(cs, 1e9)])
+    np.testing.assert_allclose(xy2, [[1.5, 0.0], [4.0, 1.0]])

@@ -32,7 +32,10 @@ Private parameters (defaults: ``config/detector.yaml``):
   ``models/dr_spaam_w0125_s4.pt``; relative paths are resolved against the package), ~preset
   (str, a config/detector.yaml preset, "" none), ~device (str, "cpu"), ~stride (int, 0 = the
   checkpoint's), ~nms_radius (float, 0.5), ~threads (int, 1: torch CPU threads, as benchmarked;
-  0 = torch's default, all cores, which starves other nodes), ~config (str, the detector YAML);
+  0 = torch's default, all cores, which starves other nodes), ~config (str, the detector YAML),
+  ~veto_preset (str, "" off; a leg classifier preset: on the raw scan, detections whose every beam
+  within 0.3 m lies on a classifier group longer than ~veto_extent (m, 1.0) are dropped, the late
+  fusion ``veto`` of perception/fusion.py, docs/RESULTS.md);
   static scene (defaults: the YAML's ``static_scene:`` section): ~static_scene (bool, false),
   ~fixed_frame (str, odom), ~tf_timeout (float s, 0.1), ~static_scene_resolution (m, 0.1),
   ~static_scene_size (m, 40), ~static_scene_min_age (s, 2), ~static_scene_free_margin (m, 0.3),
@@ -53,7 +56,9 @@ from visualization_msgs.msg import Marker
 
 from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.msg import DetectedPeople
+from social_active_perception.perception import leg_classifier as lc
 from social_active_perception.perception.dr_spaam.detector import DEFAULT_CONFIG_PATH, Detector
+from social_active_perception.perception.fusion import veto_long_groups
 from social_active_perception.ros.laser import ScanArrays, ScanError, scan_to_arrays
 from social_active_perception.ros.params import ParamReader, build_node
 from social_active_perception.ros.static_scene_filter import (
@@ -135,6 +140,13 @@ class DrSpaamNode:
             if not stride and pr.get("stride"):
                 overrides["stride"] = int(pr["stride"])
         self.detector = Detector.from_config(cfg, **overrides)
+        veto = str(params.get("veto_preset", cfg.get("veto_preset", "")) or "")
+        if veto and veto not in lc.PRESETS:
+            raise ValueError("~veto_preset %r is no leg classifier preset (have %s)" % (veto, sorted(lc.PRESETS)))
+        self.veto_params = lc.PRESETS[veto] if veto else None
+        self.veto_extent = float(params.get("veto_extent", cfg.get("veto_extent", 1.0)))
+        if not self.veto_extent > 0:
+            raise ValueError("~veto_extent must be > 0 m, got %r" % self.veto_extent)
         self.static_settings = read_settings(cfg.get("static_scene"), params.get)
         self.static: Optional[StaticSceneFilter] = None
         if self.static_settings.enabled:
@@ -145,6 +157,7 @@ class DrSpaamNode:
             "model": self.detector.model_name, "width": self.detector.network_config.width,
             "stride": self.detector.stride, "checkpoint": path,
             "static_scene": self.static_settings.as_dict() if self.static_settings.enabled else False,
+            "veto": {"preset": veto, "extent": self.veto_extent} if veto else False,
         }
         params.log(rospy.get_name())
         self.pub_det = rospy.Publisher("detections", DetectedPeople, queue_size=1)
@@ -172,6 +185,14 @@ class DrSpaamNode:
             # an all-inf scan_likely (nobody there) is normal for the hybrid pipeline: no warning
             quiet = self.detector.last_error.startswith("no physical range")
             return xy, conf, None if quiet else self.detector.last_error
+        if self.veto_params is not None and len(xy):
+            try:
+                cs = lc.classify_scan(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
+                                      scan.range_max, self.veto_params)
+                xy, conf = veto_long_groups(xy, conf, cs, max_extent=self.veto_extent)
+            except Exception as e:  # never die on a scan; keep the detections
+                rospy.logwarn_throttle(10.0, "%s: veto error (%s): publishing unfiltered detections"
+                                       % (rospy.get_name(), e))
         if self.static is not None:
             conf = self.rescore_static(msg, scan, xy, conf)
         keep = conf >= self.conf_thresh

@@ -30,7 +30,7 @@ from . import data, evaluation, metrics, sim_scans
 from .detector import Detector
 
 PIPELINE_CHOICES = ("dr_spaam", "hybrid", "hybrid_thesis", "hybrid_adaptive", "hybrid_denoised", "gated",
-                    "gated_adaptive", "gated_denoised", "template", "drow3")
+                    "gated_adaptive", "gated_denoised", "veto", "veto_adaptive", "veto_denoised", "template", "drow3")
 DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.pt"
 RESULTS = package_path("docs", "RESULTS.md")
 SECTION = "## Detection"
@@ -144,6 +144,8 @@ HYBRID_PRESETS = ("thesis", "adaptive", "denoised")
 """Leg classifier presets whose scan_likely feeds the detector in the report's hybrid pipelines."""
 GATED_PRESETS = ("adaptive", "denoised")
 """Leg classifier presets that gate the raw-scan detections in the report's ``gated`` pipelines."""
+VETO_PRESETS = ("denoised",)
+"""Leg classifier presets whose long groups veto raw-scan detections in the report's ``veto`` pipelines."""
 TEMPLATE_PRESETS = ("thesis", "adaptive", "denoised", "approach")
 """Presets reported as template-only pipelines."""
 
@@ -177,7 +179,8 @@ def full_report(argv: Sequence[str]) -> None:
 
     def pipes(det: Detector) -> List[evaluation.Pipeline]:
         return ([evaluation.Pipeline("dr_spaam", det)] + [evaluation.Pipeline("hybrid", det, c) for c in HYBRID_PRESETS]
-                + [evaluation.Pipeline("gated", det, c) for c in GATED_PRESETS])
+                + [evaluation.Pipeline("gated", det, c) for c in GATED_PRESETS]
+                + [evaluation.Pipeline("veto", det, c) for c in VETO_PRESETS])
 
     # data sets
     real_items = None
@@ -279,7 +282,9 @@ def full_report(argv: Sequence[str]) -> None:
              "the detector on its scan_likely (\"pre-processing + DR-SPAAM\", thesis 4.4); `gated_<preset>` = late "
              "fusion, not in the thesis: the detector on the raw scan, keeping a detection only with a LIKELY or "
              "UNDEFINED beam of the classifier within 0.3 m (the classifier vetoes what it rejects, the detector "
-             "keeps the whole scan's context); `template_<preset>` = the "
+             "keeps the whole scan's context); `veto_<preset>` = late fusion, not in the thesis, conservative: the "
+             "detector on the raw scan, dropping only detections whose every beam within 0.3 m lies on a "
+             "classifier group longer than 1.0 m (walls, long furniture); `template_<preset>` = the "
              "classifier's LIKELY groups alone; `dr_spaam+static` (real bag only) = DR-SPAAM with its confidences "
              "scaled by (1 - share of the detection's points on static scene), the scene kept in the odom frame from "
              "the bag's tf (perception/static_scene.py; a person standing still for 2 s becomes scene too, so it is "

@@ -8,9 +8,12 @@ Pipelines (:class:`Pipeline`), all on one scan in its own frame:
 - ``template``: the classifier alone, LIKELY group centres with their Eq 4.5 score divided by the
   template's peak as confidence;
 - ``gated`` (beyond the thesis, late fusion): the detector on the raw scan, keeping only the
-  detections with a LIKELY or UNDEFINED beam of the classifier within :data:`GATE_RADIUS`; the
+  detections with a LIKELY or UNDEFINED beam of the classifier within ``fusion.GATE_RADIUS``; the
   classifier vetoes detections on what it rejects (walls, big segments) instead of blanking the
-  detector's input, so DR-SPAAM keeps the context of the whole scan.
+  detector's input, so DR-SPAAM keeps the context of the whole scan;
+- ``veto`` (beyond the thesis, late fusion, conservative): the detector on the raw scan, dropping
+  only the detections whose every valid beam within ``fusion.GATE_RADIUS`` lies on a classifier group
+  longer than ``fusion.VETO_EXTENT`` (walls, counters, long furniture: no person's legs).
 
 Protocols:
 
@@ -38,6 +41,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.perception.fusion import gate_on_legs, veto_long_groups
 
 from . import metrics
 from .postprocess import empty_detections
@@ -46,22 +50,7 @@ CONF_THRESH = 0.35
 """Thesis: detections published by the node need this confidence."""
 TABLE_RADIUS = 0.5
 """Association radius (m) of the thesis-style tables."""
-GATE_RADIUS = 0.3
-"""Pipeline ``gated``: a detection needs a LIKELY / UNDEFINED beam this close (m, scan frame)."""
-PIPELINE_KINDS = ("dr_spaam", "hybrid", "template", "gated")
-
-
-def gate_detections(xy: Any, conf: Any, leg_points: Any, radius: float = GATE_RADIUS
-                    ) -> Tuple[np.ndarray, np.ndarray]:
-    """Detections (K, 2) + confidences (K,) with at least one of ``leg_points`` (M, 2) within ``radius`` (m)."""
-    d_xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    c = np.asarray(conf, dtype=np.float64).reshape(-1)
-    pts = np.asarray(leg_points, dtype=np.float64).reshape(-1, 2)
-    if d_xy.shape[0] == 0 or pts.shape[0] == 0:
-        return d_xy[:0], c[:0]
-    d2 = (d_xy[:, None, 0] - pts[None, :, 0]) ** 2 + (d_xy[:, None, 1] - pts[None, :, 1]) ** 2
-    keep = d2.min(axis=1) < radius * radius
-    return d_xy[keep], c[keep]
+PIPELINE_KINDS = ("dr_spaam", "hybrid", "template", "gated", "veto")
 
 
 class Pipeline:
@@ -108,9 +97,9 @@ class Pipeline:
             return cs.centers[sel].astype(np.float64), (cs.scores[sel] / peak).astype(np.float64)
         t0 = time.perf_counter()
         if self.kind == "gated":
-            xy, conf = self.detector.detect(r, a, range_min, range_max)
-            legs = cs.points[(cs.labels == lc.LABEL_LIKELY) | (cs.labels == lc.LABEL_UNDEFINED)]
-            out = gate_detections(xy, conf, legs)
+            out = gate_on_legs(*self.detector.detect(r, a, range_min, range_max), cs)
+        elif self.kind == "veto":
+            out = veto_long_groups(*self.detector.detect(r, a, range_min, range_max), cs)
         else:
             out = self.detector.detect(cs.likely_ranges, a, range_min, range_max)
         self.ms_detector.append(1e3 * (time.perf_counter() - t0))
