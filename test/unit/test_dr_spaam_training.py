@@ -165,3 +165,16 @@ def test_known_negative_follows_the_mirroring():
     # mirrored: beam k of the example is beam 359 - k of the scan, now at bearing -angle
     flipped = np.degrees(-s.angles[::-1]) < -45.0
     assert (c[flipped] == 0).all() and (c[~flipped] == training.IGNORE).all()
+
+
+def test_random_world_distractor_share():
+    ss = sim_scans
+    plain = ss.random_world(np.random.default_rng(3))
+    same = ss.random_world(np.random.default_rng(3), distractor_share=0.0)
+    assert [o.kind for o in plain.obstacles] == [o.kind for o in same.obstacles]  # default draws unchanged
+    kinds = []
+    for seed in range(4):
+        kinds += [o.kind for o in ss.random_world(np.random.default_rng(seed), distractor_share=1.0).obstacles]
+    assert kinds and set(kinds) <= set(ss.LEG_LIKE_KINDS)
+    with pytest.raises(ValueError):
+        ss.random_world(np.random.default_rng(0), distractor_share=1.5)

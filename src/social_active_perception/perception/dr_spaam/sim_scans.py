@@ -108,13 +108,20 @@ def visible_people(ranges: Any, angles: Any, legs: Any, leg_radii: Any, toleranc
     return hit.sum(axis=0).astype(np.int64)
 
 
-def random_world(rng: np.random.Generator, name: str = "random_room") -> World:
+LEG_LIKE_KINDS = ("cone", "bin", "pole", "cylinder", "plant")
+"""Obstacle kinds that look like a leg or a leg pair to a 2D laser (single round blobs)."""
+
+
+def random_world(rng: np.random.Generator, name: str = "random_room", distractor_share: float = 0.0) -> World:
     """A procedurally drawn closed room with furniture/poles, standing people and walkers.
 
     Size 5-18 x 4-14 m; 0-12 obstacles of random preset kinds (poles and bins are leg-like
-    distractors); 0-8 standing people and 0-10 walkers. Retries until the world validates.
+    distractors; ``distractor_share`` of them are drawn from :data:`LEG_LIKE_KINDS` only, as hard
+    negatives); 0-8 standing people and 0-10 walkers. Retries until the world validates.
     """
     kinds = sorted(OBSTACLE_PRESETS)
+    if not 0.0 <= distractor_share <= 1.0:
+        raise ValueError("distractor_share must be in [0, 1], got %r" % distractor_share)
     for _attempt in range(50):
         w, h = float(rng.uniform(5.0, 18.0)), float(rng.uniform(4.0, 14.0))
         data: Dict[str, Any] = {
@@ -126,8 +133,9 @@ def random_world(rng: np.random.Generator, name: str = "random_room") -> World:
             "people": [],
         }
         for _ in range(int(rng.integers(0, 13))):
+            pool = LEG_LIKE_KINDS if distractor_share > 0 and rng.random() < distractor_share else kinds
             data["obstacles"].append({
-                "kind": kinds[int(rng.integers(len(kinds)))],
+                "kind": pool[int(rng.integers(len(pool)))],
                 "center": [float(rng.uniform(0.6, w - 0.6)), float(rng.uniform(0.6, h - 0.6))],
                 "yaw": float(rng.uniform(-math.pi, math.pi)),
             })
@@ -262,6 +270,7 @@ def generate_training_sim(
     worlds: Sequence[str] = TRAIN_WORLDS,
     layouts: Sequence[str] = ("tiago", "tiago", "leg_tracker", "hokuyo_180"),
     progress: bool = False,
+    distractor_share: float = 0.0,
 ) -> List[SimSample]:
     """The simulated part of the training set: shipped training worlds + random rooms.
 
@@ -270,7 +279,8 @@ def generate_training_sim(
     """
     jobs: List[Tuple[Any, str]] = []
     for i in range(int(n_random_worlds)):
-        jobs.append((random_world(rng, name="random_%d" % i), layouts[int(rng.integers(len(layouts)))]))
+        jobs.append((random_world(rng, name="random_%d" % i, distractor_share=distractor_share),
+                     layouts[int(rng.integers(len(layouts)))]))
     for name in worlds:
         if name in HELD_OUT_WORLDS:
             raise ValueError("%s is held out for evaluation" % name)

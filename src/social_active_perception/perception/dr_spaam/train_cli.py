@@ -60,6 +60,9 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--random-worlds", type=int, default=40, help="procedural rooms in the sim data")
     ap.add_argument("--samples-per-world", type=int, default=60)
+    ap.add_argument("--distractors", type=float, default=0.0,
+                    help="share of the random rooms' obstacles drawn from the leg-like kinds (cone, bin, pole, "
+                         "cylinder, plant) as hard negatives; 0 = uniform over all kinds")
     ap.add_argument("--weights", default="sim=0.6,positive=0.25,negative=0.15",
                     help="sampling weights of the pools sim / positive / negative")
     ap.add_argument("--no-real", action="store_true", help="simulated data only")
@@ -92,7 +95,7 @@ def main(argv: Optional[List[str]] = None) -> None:
     rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
     sim = sim_scans.generate_training_sim(rng, n_random_worlds=args.random_worlds,
                                           samples_per_world=args.samples_per_world, seq_len=args.seq_len,
-                                          progress=not args.no_progress)
+                                          progress=not args.no_progress, distractor_share=args.distractors)
     pools: Dict[str, List[training.Sample]] = {"sim": training.samples_from_sim(sim)}
     real_info: Dict[str, Any] = {}
     if not args.no_real:
