@@ -178,3 +178,22 @@ def test_random_world_distractor_share():
     assert kinds and set(kinds) <= set(ss.LEG_LIKE_KINDS)
     with pytest.raises(ValueError):
         ss.random_world(np.random.default_rng(0), distractor_share=1.5)
+
+
+def test_generate_training_sim_falls_back_to_the_validated_seed(monkeypatch):
+    """A random room whose crowd does not fit with the drawn seed is run with seed 0 (random_world checked it)."""
+    from social_active_perception.sim.world import WorldError
+
+    seeds = []
+
+    def fake(world, seed, n, rng, seq_len=1, layout="tiago"):
+        seeds.append(seed)
+        if seed != 0:
+            raise WorldError("too crowded")
+        return ["sample"]
+
+    monkeypatch.setattr(sim_scans, "simulate_samples", fake)
+    out = sim_scans.generate_training_sim(np.random.default_rng(0), n_random_worlds=2, worlds=())
+    assert out == ["sample", "sample"] and seeds.count(0) == 2 and len(seeds) == 4
+    with pytest.raises(WorldError):  # a shipped world that does not fit is an error, not skipped
+        sim_scans.generate_training_sim(np.random.default_rng(0), n_random_worlds=0, worlds=("no_people",))

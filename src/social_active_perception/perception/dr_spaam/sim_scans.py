@@ -294,5 +294,11 @@ def generate_training_sim(
     out: List[SimSample] = []
     for world, layout in it:
         seed = int(rng.integers(0, EVAL_SEED_BASE))
-        out.extend(simulate_samples(world, seed, samples_per_world, rng, seq_len=seq_len, layout=layout))
+        try:
+            out.extend(simulate_samples(world, seed, samples_per_world, rng, seq_len=seq_len, layout=layout))
+        except WorldError:
+            if not isinstance(world, World):
+                raise
+            # a random room's crowd may not fit with this seed; random_world validated it with seed 0
+            out.extend(simulate_samples(world, 0, samples_per_world, rng, seq_len=seq_len, layout=layout))
     return out
