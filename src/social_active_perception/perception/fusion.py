@@ -24,8 +24,8 @@ GATE_RADIUS = 0.3
 """Pipeline ``gated``: a detection needs a LIKELY / UNDEFINED beam this close (m, scan frame)."""
 VETO_EXTENT = 1.0
 """Pipeline ``veto``: groups whose end points are farther apart than this (m) cannot be a person's legs
-(a two-leg footprint is at most a stride, ~0.7 m), chosen a priori; 0.6 m was also tried on the report's
-scenes (docs/RESULTS.md) and vetoes slightly more."""
+(a two-leg footprint is at most a stride, ~0.7 m), chosen a priori. 0.6 m was also tried in a scratch run
+on the report's scenes: a little more precision in simple_office, a little less recall."""
 
 
 def gate_detections(xy: Any, conf: Any, leg_points: Any, radius: float = GATE_RADIUS
