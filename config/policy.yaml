@@ -22,6 +22,13 @@ presets:
     scan_distance: 1.0
     feasible_goals: true
     utility_form: saturating
+  social_confirm_view:        # social + a short hop that re-sees most unconfirmed people (both scenarios)
+    approach_distance: 3.6
+    scan_distance: 1.0
+    feasible_goals: true
+    people_first: true
+    people_first_scenarios: DANGER,DISCOVER
+    people_first_mode: view
   social_confirm:             # social + DANGER approaches unconfirmed people first (people_first)
     approach_distance: 3.6
     scan_distance: 1.0
@@ -97,6 +104,10 @@ people_approach_distance: 1.5       # m, goal ring around the person (>= persona
 people_first_attempts: 2            # approaches per person before it is left to the thesis choice
 people_first_min_confidence: 0.7    # only detections this confident now (= confirmation median) are approached
 people_view_change: 0.785398163397  # rad (45 deg): preferred change of viewing direction for the approach
+people_first_mode: single           # single: approach one person; view: hop view_step to see most of them again
+view_step: 1.0                      # m, hop length of people_first_mode view (>= the tracked rule's 0.5 m baseline)
+view_range: 6.0                     # m, people farther than this from a candidate pose do not count as seen
+view_half_fov: 1.75                 # rad, half field of view counted (TIAGo laser: +-1.80 rad)
 
 # Seed of the numpy Generator used for SCANNING (when no Generator is passed).
 seed: 0

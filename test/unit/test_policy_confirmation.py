@@ -184,3 +184,27 @@ def test_people_first_feasible_goal_is_a_new_viewpoint():
     assert change >= PRESETS["social_confirm"].people_view_change - 1e-9
     assert float(np.hypot(*(goal[:2] - robot[:2]))) >= TRACKED.min_baseline
     assert float(np.hypot(*(goal[:2] - PERSON[0]))) >= PRESETS["social_confirm"].personal_space_radius
+
+
+def test_people_first_view_hops_to_the_pose_that_sees_most_unconfirmed_people():
+    likely, undefined = _scene()
+    cfg = replace(PRESETS["social_confirm_view"], feasible_goals=False, view_step=1.0, view_range=6.0,
+                  people_first_attempts=1)
+    assert cfg.people_first_active  # both scenarios
+    people = np.array([[3.0, 0.0], [3.0, 1.5], [-4.0, 0.0]])  # two ahead, one behind
+    p = DeterministicPolicy("DISCOVER", cfg)
+    robot = np.array([0.0, 0.0, 0.0])
+    d = p.decide(robot, likely, undefined, people, [0.9, 0.9, 0.9], 0.0)
+    assert d.target_kind == "PERSON" and d.fallback == "people_first"
+    assert float(np.hypot(*(d.goal[:2] - robot[:2]))) == pytest.approx(1.0)  # a hop of view_step
+    # the chosen pose faces the centroid of the three and keeps all of them within range and +-1.75 rad
+    c = people.mean(axis=0)
+    assert d.goal[2] == pytest.approx(math.atan2(c[1] - d.goal[1], c[0] - d.goal[0]))
+    rel = people - d.goal[:2]
+    bearing = np.abs((np.arctan2(rel[:, 1], rel[:, 0]) - d.goal[2] + math.pi) % (2 * math.pi) - math.pi)
+    assert np.all((np.hypot(rel[:, 0], rel[:, 1]) <= 6.0) & (bearing <= 1.75))
+    # one attempt each: the same people from the same place are left to the thesis choice next time
+    d2 = p.decide(robot, likely, undefined, people, [0.9, 0.9, 0.9], 1.0)
+    assert d2.target_kind != "PERSON"
+    with pytest.raises(ValueError):
+        replace(cfg, people_first_mode="sweep")

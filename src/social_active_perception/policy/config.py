@@ -59,6 +59,10 @@ class PolicyConfig:
     people_first_attempts: int = 2
     people_first_min_confidence: float = 0.7
     people_view_change: float = 0.785398163397
+    people_first_mode: str = "single"
+    view_step: float = 1.0
+    view_range: float = 6.0
+    view_half_fov: float = 1.75
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -82,6 +86,11 @@ class PolicyConfig:
                      "people_approach_distance", "people_view_change"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
+        if self.people_first_mode not in ("single", "view"):
+            raise ValueError("people_first_mode must be single or view, got %r" % (self.people_first_mode,))
+        for name in ("view_step", "view_range", "view_half_fov"):
+            if not getattr(self, name) > 0:
+                raise ValueError("%s must be > 0" % name)
 
     @property
     def people_first_active(self) -> bool:
@@ -111,6 +120,11 @@ PRESET_OVERRIDES: Dict[str, Dict[str, Any]] = {
     # social with the saturating group utility (not thesis): the scenario priorities can change the choice.
     "social_saturating": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True,
                           "utility_form": "saturating"},
+    # social plus, in both scenarios, a short hop to the pose that sees most detected, unconfirmed people
+    # again from a new viewpoint (people_first_mode "view"); not thesis.
+    "social_confirm_view": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True,
+                            "people_first": True, "people_first_scenarios": "DANGER,DISCOVER",
+                            "people_first_mode": "view"},
     # social plus, in DANGER, first approaching detected people not yet confirmed (policy/confirmation.py).
     "social_confirm": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True, "people_first": True},
 }

@@ -297,13 +297,17 @@ class DeterministicPolicy:
         return self.tracker.update(robot, xy, conf, t)
 
     def _people_first_goal(self, robot: np.ndarray, confirmed: np.ndarray):
-        """(person xy, goal) of the most confident detected, unconfirmed, not over-attempted person; else None."""
+        """(person xy, goal) of the most confident detected, unconfirmed, not over-attempted person; else None.
+
+        ``people_first_mode`` "view": (centroid of the people counted, goal) of :meth:`_view_goal`."""
         cfg = self.config
         tracks = self.tracker.last_assignment
         if len(confirmed) == 0 or len(tracks) != len(confirmed):
             return None
         people = self._previous_detections
         conf = self._confidences if len(self._confidences) == len(people) else np.ones(len(people))
+        if cfg.people_first_mode == "view":
+            return self._view_goal(robot, people, conf, confirmed, tracks)
         dist = np.hypot(people[:, 0] - robot[0], people[:, 1] - robot[1])
         order = np.lexsort((dist, -conf))  # most confident first, then nearest
         for i in order.tolist():
@@ -321,6 +325,43 @@ class DeterministicPolicy:
             if goal is not None:
                 return target.copy(), goal
         return None
+
+    def _view_goal(self, robot: np.ndarray, people: np.ndarray, conf: np.ndarray, confirmed: np.ndarray,
+                   tracks: np.ndarray):
+        """A hop of ``view_step`` m to the feasible pose that sees the most unconfirmed people again.
+
+        Candidates: ``n_angles`` poses on a circle of ``view_step`` around the robot, each facing the
+        centroid of the detected, unconfirmed, not over-attempted people (confidence >=
+        ``people_first_min_confidence``). A person counts as seen from a pose within ``view_range`` and
+        ``view_half_fov``. Each counted person's attempts go up by one. None when nobody qualifies or
+        no candidate sees anybody.
+        """
+        cfg = self.config
+        want = np.array([not confirmed[i] and conf[i] >= cfg.people_first_min_confidence
+                         and self._attempts.get(int(tracks[i]), 0) < cfg.people_first_attempts
+                         for i in range(len(people))], dtype=bool)
+        if not want.any():
+            return None
+        targets = people[want]
+        centroid = targets.mean(axis=0)
+        theta = robot[2] + 2.0 * np.pi * np.arange(max(cfg.n_angles, 1)) / max(cfg.n_angles, 1)
+        xy = robot[:2] + cfg.view_step * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        yaw = np.arctan2(centroid[1] - xy[:, 1], centroid[0] - xy[:, 0])
+        cand = np.column_stack([xy, yaw])
+        ok = goals_mod.feasible_mask(cand, robot[:2], self.nav if cfg.feasible_goals else None, people,
+                                     cfg.personal_space_radius)
+        dx = targets[None, :, 0] - xy[:, None, 0]
+        dy = targets[None, :, 1] - xy[:, None, 1]
+        bearing = np.abs(goals_mod.wrap_angle(np.arctan2(dy, dx) - yaw[:, None]))
+        seen = ((np.hypot(dx, dy) <= cfg.view_range) & (bearing <= cfg.view_half_fov)).sum(axis=1)
+        seen = np.where(ok, seen, -1)
+        best = int(np.argmax(seen))
+        if seen[best] <= 0:
+            return None
+        for i in np.flatnonzero(want).tolist():
+            tid = int(tracks[i])
+            self._attempts[tid] = self._attempts.get(tid, 0) + 1
+        return centroid, cand[best]
 
     def _new_viewpoint_goal(self, robot: np.ndarray, target: np.ndarray, others: np.ndarray) -> Optional[np.ndarray]:
         """A feasible pose on the rings around ``target`` (facing it) that sees it from a new viewpoint.
