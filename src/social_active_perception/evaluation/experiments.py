@@ -496,6 +496,8 @@ PRESET_NOTES: Dict[str, str] = {
                          "priorities of Eq 5.8 can change the choice",
     "social_confirm": "= social, and in DANGER a detected person not yet confirmed by the tracked rule is "
                       "approached first (not thesis: DANGER works on the people it has seen)",
+    "social_confirm_view": "= social, and in both scenarios, while detected people are unconfirmed, a hop of 1 m to "
+                           "the feasible pose that sees most of them again (not thesis: for crowds)",
 }
 """One line per policy preset for the report (what it changes)."""
 
