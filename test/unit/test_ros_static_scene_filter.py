@@ -15,14 +15,13 @@ from geometry_msgs.msg import Quaternion, Transform, Vector3
 from social_active_perception.io_utils import load_yaml
 from social_active_perception.perception.dr_spaam import evaluation
 from social_active_perception.perception.dr_spaam.detector import DEFAULT_CONFIG_PATH
-from social_active_perception.perception.static_scene import StaticSceneConfig
+from social_active_perception.perception.static_scene import StaticSceneConfig, scan_points_fixed
 from social_active_perception.ros.static_scene_filter import (
     NODE_KEYS,
     StaticSceneFilter,
     StaticSceneSettings,
     laser_pose_from_transform,
     read_settings,
-    scan_points_fixed,
 )
 from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
 

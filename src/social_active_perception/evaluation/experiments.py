@@ -414,6 +414,23 @@ def _range(ms: Dict[str, float], digits: int = 3) -> str:
     return "%.*f +- %.*f [%.*f, %.*f]" % (digits, ms["mean"], digits, ms["std"], digits, ms["min"], digits, ms["max"])
 
 
+def _paired_text(diff: Dict[str, float], label: str, unit: str, digits: int) -> str:
+    """"; <label> +d [95% CI lo, hi] over n <unit>[, not distinguishable]" ("" with fewer than 2 pairs)."""
+    if diff["n"] < 2:
+        return ""
+    spans_zero = diff["low"] <= 0 <= diff["high"]
+    return "; %s %+.*f [95%% CI %+.*f, %+.*f] over %d %s%s" % (
+        label, digits, diff["mean"], digits, diff["low"], digits, diff["high"], diff["n"], unit,
+        ", not distinguishable" if spans_zero else "")
+
+
+def _beyond_zero(diff: Dict[str, float], below: bool) -> bool:
+    """The paired interval lies below (``below``) / above zero; True without an interval (< 2 pairs)."""
+    if diff["n"] < 2:
+        return True
+    return diff["high"] < 0 if below else diff["low"] > 0
+
+
 def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]]:
     """Issue 5's goals, measured: (goal, measured value, met?) per suite / rule / deterministic variant."""
     confs = summary["configs"]
@@ -441,16 +458,13 @@ def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]
                 a, b = fd["DANGER"]["mean"], fd["DISCOVER"]["mean"]
                 # paired by (world, seed): both scenarios start from the same world draw
                 diff = metrics.paired_difference(fd["DANGER"].get("by_run") or {}, fd["DISCOVER"].get("by_run") or {})
-                paired = ("; paired DANGER - DISCOVER %+.2f [95%% CI %+.2f, %+.2f] over %d runs%s"
-                          % (diff["mean"], diff["low"], diff["high"], diff["n"],
-                             "" if not diff["low"] <= 0 <= diff["high"] else ", not distinguishable")
-                          if diff["n"] >= 2 else "")
+                paired = _paired_text(diff, "paired DANGER - DISCOVER", "runs", 2)
                 out.append(("lab: DANGER reaches its first detection in fewer actions than DISCOVER (%s)" % tag,
                             "DANGER %.2f +- %.2f vs DISCOVER %.2f +- %.2f actions (%d / %d runs)%s"
                             % (a, fd["DANGER"]["std"], b, fd["DISCOVER"]["std"], fd["DANGER"]["runs"],
                                fd["DISCOVER"]["runs"], paired),
                             # met = fewer on average, and the paired interval below zero when there is one
-                            bool(a < b and not (diff["n"] >= 2 and diff["high"] >= 0))))
+                            bool(a < b and _beyond_zero(diff, below=True))))
     air = {k: v for k, v in confs.items() if k.startswith("airport/")}
     for rule in RULES:
         det = {k: v[rule]["fraction_found"] for k, v in air.items() if k.split("/")[3].startswith("deterministic")}
@@ -462,16 +476,13 @@ def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]
         by_seed = {k: v[rule].get("fraction_found_by_seed") or {} for k, v in air.items()}
         for k, v in sorted(det.items()):
             diff = metrics.paired_difference(by_seed[k], by_seed[best[0]])
-            paired = ("; paired difference %+.3f [95%% CI %+.3f, %+.3f] over %d seeds%s"
-                      % (diff["mean"], diff["low"], diff["high"], diff["n"],
-                         "" if not diff["low"] <= 0 <= diff["high"] else ", not distinguishable")
-                      if diff["n"] >= 2 else "")
+            paired = _paired_text(diff, "paired difference", "seeds", 3)
             out.append(("airport: fraction of people %s higher than every baseline (%s rule, %s %s)"
                         % ("found" if rule == "any" else "confirmed", rule, k.split("/")[3], k.split("/")[2]),
                         "%.3f +- %.3f; best baseline %s %.3f +- %.3f%s" % (
                             v["mean"], v["std"], best[0].split("/")[3], best[1]["mean"], best[1]["std"], paired),
                         # met = higher, and by more than the paired 95 % interval when there is one
-                        bool(v["mean"] > best[1]["mean"] and not (diff["n"] >= 2 and diff["low"] <= 0))))
+                        bool(v["mean"] > best[1]["mean"] and _beyond_zero(diff, below=False))))
     return out
 
 

@@ -21,6 +21,9 @@ from typing import Any, Tuple
 
 import numpy as np
 
+from social_active_perception.perception.dr_spaam.cutouts import valid_mask
+from social_active_perception.perception.window import laser_to_map, ranges_to_points
+
 
 @dataclass
 class StaticSceneConfig:
@@ -129,8 +132,32 @@ class StaticScene:
         static = near & (age[None, :] >= self.cfg.min_age)
         return np.where(near.any(axis=1), static.sum(axis=1) / np.maximum(1, near.sum(axis=1)), 0.0)
 
+    def rescore_scan(self, ranges: Any, angles: Any, range_min: float, range_max: float,
+                     det_xy: Any, conf: Any, laser_pose: Any, stamp: float) -> np.ndarray:
+        """Add one scan (its frame at ``laser_pose`` ``[x, y, yaw]`` in the fixed frame, time ``stamp`` s)
+        and return the confidences of its detections ``det_xy`` (K, 2, *scan frame*) after :meth:`rescore`."""
+        pose = np.asarray(laser_pose, dtype=np.float64).reshape(3)
+        pts = scan_points_fixed(ranges, angles, range_min, range_max, pose)
+        ages = self.update(pts, pose[:2], stamp)
+        det = np.asarray(det_xy, dtype=np.float64).reshape(-1, 2)
+        return self.rescore(laser_to_map(det, pose), conf, pts, ages)
+
     def rescore(self, det_xy: Any, conf: Any, points_xy: Any, ages: Any) -> np.ndarray:
         """``conf * (1 - static_share)``."""
         c = np.asarray(conf, dtype=np.float64).reshape(-1)
         return c * (1.0 - self.static_share(det_xy, points_xy, ages))
 
+
+def scan_points_fixed(ranges: Any, angles: Any, range_min: float, range_max: float, laser_pose: Any) -> np.ndarray:
+    """(K, 2) fixed-frame points of the scan's valid returns.
+
+    Valid: finite, > 0, inside ``[range_min, range_max)`` (``range_max`` itself means "no return"
+    on many drivers). ``laser_pose`` ``[x, y, yaw]`` of the scan frame in the fixed frame.
+    """
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    a = np.asarray(angles, dtype=np.float64).reshape(-1)
+    n = min(len(r), len(a))
+    r, a = r[:n], a[:n]
+    with np.errstate(invalid="ignore"):
+        r = np.where(valid_mask(r, range_min, range_max) & (r < range_max), r, np.inf)
+    return laser_to_map(ranges_to_points(r, a), laser_pose)

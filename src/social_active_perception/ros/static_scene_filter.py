@@ -5,11 +5,10 @@ without a master. The node looks up ``fixed_frame <- scan frame`` in tf at the s
 
 - :func:`laser_pose_from_transform`: geometry_msgs/Transform -> ``[x, y, yaw]`` of the scan frame
   in the fixed frame;
-- :func:`scan_points_fixed`: the scan's valid returns in the fixed frame (the same points as the
-  offline ``evaluation.StaticScenePipeline``: physical ranges below ``range_max``);
-- :meth:`StaticSceneFilter.rescore`: update the occupancy-age grid
-  (:class:`..perception.static_scene.StaticScene`) with the scan and scale the detections'
-  confidences by ``1 - static share``.
+- :meth:`StaticSceneFilter.rescore`: restart after a gap, then
+  :meth:`..perception.static_scene.StaticScene.rescore_scan` (the same code as the offline
+  ``evaluation.StaticScenePipeline``): update the occupancy-age grid with the scan and scale the
+  detections' confidences by ``1 - static share``.
 
 :func:`read_settings` turns the ``static_scene:`` section of config/detector.yaml and the node's
 private parameters into :class:`StaticSceneSettings`.
@@ -22,9 +21,7 @@ from typing import Any, Callable, Dict, Mapping, Optional
 
 import numpy as np
 
-from social_active_perception.perception.dr_spaam.cutouts import valid_mask
 from social_active_perception.perception.static_scene import StaticScene, StaticSceneConfig
-from social_active_perception.perception.window import laser_to_map, ranges_to_points
 from social_active_perception.ros.grid_msgs import pose2d_from_transform
 
 NODE_KEYS = ("enabled", "fixed_frame", "tf_timeout")
@@ -44,21 +41,6 @@ def laser_pose_from_transform(transform: Any) -> np.ndarray:
     if not np.all(np.isfinite(pose)):
         raise ValueError("non-finite transform (%r, %r, %r)" % tuple(pose))
     return pose
-
-
-def scan_points_fixed(ranges: Any, angles: Any, range_min: float, range_max: float, laser_pose: Any) -> np.ndarray:
-    """(K, 2) fixed-frame points of the scan's valid returns.
-
-    Valid: finite, > 0, inside ``[range_min, range_max)`` (``range_max`` itself means "no return"
-    on many drivers). ``laser_pose`` ``[x, y, yaw]`` of the scan frame in the fixed frame.
-    """
-    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
-    a = np.asarray(angles, dtype=np.float64).reshape(-1)
-    n = min(len(r), len(a))
-    r, a = r[:n], a[:n]
-    with np.errstate(invalid="ignore"):
-        r = np.where(valid_mask(r, range_min, range_max) & (r < range_max), r, np.inf)
-    return laser_to_map(ranges_to_points(r, a), laser_pose)
 
 
 class StaticSceneFilter:
@@ -84,18 +66,11 @@ class StaticSceneFilter:
         ``conf * (1 - share of the scan points within support_radius on static scene)``; the
         detections themselves are not moved (the node publishes them in the scan frame).
         """
-        pose = np.asarray(laser_pose, dtype=np.float64).reshape(3)
         stamp = float(stamp)
         if self.last_stamp is not None and stamp - self.last_stamp > self.scene.cfg.min_age:
             self.scene.reset()
         self.last_stamp = stamp
-        pts = scan_points_fixed(ranges, angles, range_min, range_max, pose)
-        ages = self.scene.update(pts, pose[:2], stamp)
-        det = np.asarray(det_xy, dtype=np.float64).reshape(-1, 2)
-        c = np.asarray(conf, dtype=np.float64).reshape(-1)
-        if det.shape[0] == 0:
-            return c
-        return self.scene.rescore(laser_to_map(det, pose), c, pts, ages)
+        return self.scene.rescore_scan(ranges, angles, range_min, range_max, det_xy, conf, laser_pose, stamp)
 
 
 @dataclass(frozen=True)

@@ -138,18 +138,10 @@ class StaticScenePipeline:
 
     def __call__(self, ranges: np.ndarray, angles: np.ndarray, range_min: float, range_max: float
                  ) -> Tuple[np.ndarray, np.ndarray]:
-        from social_active_perception.perception.window import laser_to_map, ranges_to_points
-
-        from .cutouts import valid_mask
-
         xy, conf = self.inner(ranges, angles, range_min, range_max)
         t0 = time.perf_counter()
-        r = np.asarray(ranges, dtype=np.float64)
-        r = np.where(valid_mask(r, range_min, range_max) & (r < range_max), r, np.inf)  # range_max: no return
-        pts = laser_to_map(ranges_to_points(r, angles), self.pose)
-        ages = self.scene.update(pts, self.pose[:2], self.stamp)
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        conf = self.scene.rescore(laser_to_map(xy, self.pose), conf, pts, ages)
+        conf = self.scene.rescore_scan(ranges, angles, range_min, range_max, xy, conf, self.pose, self.stamp)
         self.ms_static.append(1e3 * (time.perf_counter() - t0))
         return xy, conf
 
