@@ -126,3 +126,11 @@ confirmation:
   view_range: 8.0             # m, farther positions do not count as in view
   laser_x: 0.202              # m, laser ahead of base_footprint
   position: mean              # a track's position: mean of its detections | last (walking people)
+  # Beyond the thesis: cones, bins and box corners that the detector keeps (policy/confirmation.py,
+  # perception/footprint.py). 0 / 0 switch the footprint veto off; fov_margin 0 switches that check off.
+  fov_margin: 0.25            # rad, the confirming detection lies this far inside the field of view's edge
+  min_footprint_share: 0.34   # share of the track's measured outlines that must look like two legs
+  min_footprint_rms: 0.03     # m, two legs: circle-fit RMS of the outline in the median scan >= this ...
+  max_footprint_rms: 0.045    # m, ... and <= this (box corners are above)
+  min_footprint_views: 0      # measured outlines a still track needs (0: unmeasured tracks are not vetoed)
+  moving_spread: 0.5          # m, a track whose detections spread farther moved: no footprint veto

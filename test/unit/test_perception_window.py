@@ -80,3 +80,59 @@ def test_voxel_downsample_never_more_points_and_stays_in_hull(points, res):
     if points.shape[0]:
         assert np.all(out.min(axis=0) >= points.min(axis=0) - 1e-9)
         assert np.all(out.max(axis=0) <= points.max(axis=0) + 1e-9)
+
+
+# ---------------------------------------------------------------- leg footprint (perception/footprint.py)
+FP_ANGLES = np.linspace(-1.80437970161, 1.80437970161, 626)
+
+
+def _legs_and_cone_scan():
+    from social_active_perception.sim.geometry.raycast import wall_and_circles_ranges
+
+    legs = [[2.0, 0.4, 0.0666], [2.0, 0.6, 0.0666]]  # side by side as seen from the laser
+    cone = [[2.0, -0.8, 0.11]]
+    return wall_and_circles_ranges(FP_ANGLES, wall_x=6.0, circles=legs + cone).astype(float)
+
+
+def _window_with(poses, ranges, detections_laser):
+    w = pw.PerceptionWindow(0.15, 0.5, 0.35)
+    for pose in poses:
+        w.add_ranges(pose, ranges, FP_ANGLES)
+        w.add_detections(pose, detections_laser, np.full(len(detections_laser), 0.9))
+    return w
+
+
+def test_snapshot_footprint_of_still_window_tells_legs_from_a_cone():
+    pose = np.array([1.0, 2.0, 0.5])  # the laser frame is not the map frame: the window converts back
+    det = np.array([[2.0, 0.5], [2.0, -0.8]])
+    snap = _window_with([pose] * 5, _legs_and_cone_scan(), det).snapshot()
+    fp = snap.footprint()
+    assert fp.shape == (2,)
+    # people are sorted by confidence (equal here, so in input order): legs, then the cone
+    assert 0.03 <= fp[0] <= 0.045
+    assert fp[1] < 1e-6
+
+
+def test_snapshot_footprint_unknown_when_the_laser_moved_or_too_few_scans():
+    det = np.array([[2.0, 0.5]])
+    ranges = _legs_and_cone_scan()
+    moved = _window_with([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]], ranges, det).snapshot()
+    assert np.isnan(moved.footprint()).all()
+    two = _window_with([[0.0, 0.0, 0.0]] * 2, ranges, det).snapshot()  # min_scans 3
+    assert np.isnan(two.footprint()).all()
+
+
+def test_snapshot_without_raw_scans_has_no_footprint():
+    w = pw.PerceptionWindow(0.15, 0.5, 0.35)
+    w.add_detections([0.0, 0.0, 0.0], np.array([[2.0, 0.5]]), np.array([0.9]))
+    snap = w.snapshot()
+    assert snap.people_footprint is None
+    assert np.isnan(snap.footprint()).all() and snap.footprint().shape == (1,)
+
+
+def test_add_ranges_rejects_bad_input():
+    w = pw.PerceptionWindow()
+    with pytest.raises(ValueError):
+        w.add_ranges([0.0, 0.0, 0.0], np.ones(10), np.ones(9))
+    with pytest.raises(ValueError):
+        w.add_ranges([np.nan, 0.0, 0.0], np.ones(10), np.ones(10))

@@ -19,6 +19,8 @@ from social_active_perception.policy.confirmation import (
 )
 
 TRACKED = ConfirmationConfig(rule="tracked")
+# the tracked rule without the leg-footprint veto and the field-of-view margin (before session 4)
+PLAIN = ConfirmationConfig(rule="tracked", min_footprint_share=0.0, fov_margin=0.0)
 PERSON = np.array([[3.0, 0.0]])
 
 
@@ -208,3 +210,86 @@ def test_people_first_view_hops_to_the_pose_that_sees_most_unconfirmed_people():
     assert d2.target_kind != "PERSON"
     with pytest.raises(ValueError):
         replace(cfg, people_first_mode="sweep")
+
+
+# ---------------------------------------------------------------- leg-footprint veto and field-of-view margin
+VETO = replace(PLAIN, min_footprint_share=0.34, min_footprint_rms=0.03, max_footprint_rms=0.045)
+# three viewpoints 0.6 m apart, all looking at PERSON (3, 0) from the -x side
+VIEWS = [[0.0, 0.0, 0.0], [0.0, 0.6, 0.0], [0.0, -0.6, 0.0]]
+
+
+def feed(tracker, footprints, xy=PERSON, views=VIEWS):
+    return [tracker.update(v, xy, [0.9], float(k), footprint=[f]).tolist()[0]
+            for k, (v, f) in enumerate(zip(views, footprints))]
+
+
+def test_footprint_veto_keeps_a_round_track_unconfirmed():
+    # a cone: one clean circle from every viewpoint
+    assert feed(PersonTracker(VETO), [0.015, 0.012, 0.018]) == [False, False, False]
+    # the same detections without the veto are confirmed at the second viewpoint
+    assert feed(PersonTracker(PLAIN), [0.015, 0.012, 0.018]) == [False, True, True]
+
+
+def test_footprint_veto_confirms_two_legs_seen_in_a_share_of_the_views():
+    t = PersonTracker(VETO)
+    # view 2 completes the tracked rule, and 1 of 2 measured views (50% >= 34%) is in the band
+    assert feed(t, [0.012, 0.035, 0.014]) == [False, True, True]
+    assert t.tracks[0].footprint_share(0.03, 0.045) == pytest.approx(1.0 / 3.0)
+
+
+def test_footprint_share_boundaries_and_inf():
+    t = PersonTracker(VETO)
+    feed(t, [0.03, 0.045, float("inf")])  # both band edges count; "on a wall" is measured, outside the band
+    assert t.tracks[0].footprint_share(0.03, 0.045) == pytest.approx(2.0 / 3.0)
+    t2 = PersonTracker(VETO)
+    assert feed(t2, ["inf", "inf", "inf"]) == [False, False, False]  # JSON logs write "inf"
+    assert feed(PersonTracker(VETO), [None, None, None]) == [False, True, True]  # never measured: no veto
+
+
+def test_min_footprint_views_vetoes_a_still_track_that_was_never_measured():
+    cfg = replace(VETO, min_footprint_views=1)
+    assert feed(PersonTracker(cfg), [None, None, None]) == [False, False, False]
+    assert feed(PersonTracker(cfg), [None, 0.035, None]) == [False, True, True]
+
+
+def test_a_moving_track_is_exempt_from_the_veto():
+    cfg = replace(VETO, min_footprint_views=1, gate=1.0)
+    walker = [np.array([[3.0 + 0.3 * k, 0.0]]) for k in range(3)]  # detections spread 0.6 m > moving_spread 0.5
+    t = PersonTracker(cfg)
+    out = [t.update(v, xy, [0.9], float(k), footprint=[0.01]).tolist()[0]
+           for k, (v, xy) in enumerate(zip(VIEWS, walker))]
+    assert out == [False, False, True]  # at the third window the spread exceeds 0.5 m
+    assert t.tracks[0].spread() == pytest.approx(0.6)
+
+
+def test_fov_margin_confirms_only_away_from_the_edge_of_the_view():
+    cfg = replace(PLAIN, fov_margin=0.25)
+    person = np.array([[0.5, 2.0]])  # bearing ~1.33 rad from the first pose: inside the 1.80 - 0.25 margin
+    t = PersonTracker(cfg)
+    # second window from a pose that sees it at ~1.70 rad: the tracked rule holds, but it is at the edge
+    edge_pose = [0.6, -0.5, -0.07]
+    assert t.update([0.0, 0.0, 0.0], person, [0.9], 0.0).tolist() == [False]
+    assert t.update(edge_pose, person, [0.9], 1.0).tolist() == [False]
+    assert t.tracks[0].hits == 2 and t.tracks[0].baseline() > 0.5  # the edge detection still counts as a hit
+    # the same second window without the margin confirms
+    t0 = PersonTracker(PLAIN)
+    t0.update([0.0, 0.0, 0.0], person, [0.9], 0.0)
+    assert t0.update(edge_pose, person, [0.9], 1.0).tolist() == [True]
+    # a third window that sees it centrally confirms
+    assert t.update([0.0, 1.0, 1.57], person, [0.9], 2.0).tolist() == [True]
+
+
+def test_footprint_length_must_match_and_parameters_are_checked():
+    with pytest.raises(ValueError):
+        PersonTracker(VETO).update([0, 0, 0], PERSON, [0.9], 0.0, footprint=[0.01, 0.02])
+    for bad in ({"min_footprint_share": 1.5}, {"min_footprint_views": -1}, {"fov_margin": -0.1},
+                {"min_footprint_rms": -0.01}, {"moving_spread": -1.0}):
+        with pytest.raises(ValueError):
+            ConfirmationConfig(rule="tracked", **bad)
+
+
+def test_shipped_tracked_rule_has_the_veto_on():
+    cfg = load_confirmation_config()
+    assert cfg == TRACKED
+    assert cfg.min_footprint_share > 0 and cfg.fov_margin > 0
+    assert cfg.min_footprint_rms < cfg.max_footprint_rms

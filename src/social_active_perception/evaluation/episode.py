@@ -32,6 +32,7 @@ from social_active_perception.navigation.follower import (
 )
 from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
 from social_active_perception.perception import leg_classifier as lc
+from social_active_perception.perception.footprint import footprint_json
 from social_active_perception.perception.window import PerceptionWindow, Snapshot, ranges_to_points
 from social_active_perception.policy.confirmation import RULES, THESIS, ConfirmationConfig, PersonTracker
 from social_active_perception.sim.simulator import Simulator
@@ -120,7 +121,7 @@ class DeterministicAdapter(PolicyAdapter):
 
     def decide(self, robot_pose, snap: Snapshot):
         d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people, snap.people_confidence,
-                               self._time)
+                               self._time, footprint=snap.footprint())
         info = {"action": d.action.name, "weighted": [float(v) for v in d.weighted],
                 "utilities": [float(v) for v in d.max_utilities], "target_cluster": d.target_cluster,
                 "fallback": d.fallback}
@@ -242,7 +243,7 @@ class RunScorer:
         people = np.asarray(rec["people"], dtype=float).reshape(-1, 2)
         conf = np.asarray(rec["conf"], dtype=float).reshape(-1)
         robot = np.asarray(rec["robot"], dtype=float)
-        ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]))
+        ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]), rec.get("footprint"))
         people, conf = people[ok], conf[ok]
         truth = np.asarray(rec["truth"], dtype=float).reshape(-1, 2)
         ids = rec["truth_ids"]
@@ -296,6 +297,7 @@ def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapsh
     return {"action_index": int(action_index), "sim_time": round(float(sim_time), 3), "robot": r3(robot_pose),
             "people": r3(snap.people), "conf": r3(snap.people_confidence),
             "support": [int(v) for v in snap.people_support], "n_scans": int(snap.n_scans),
+            "footprint": [footprint_json(v) for v in snap.footprint()],
             "truth": r3(truth_xy), "truth_ids": [int(v) for v in truth_ids]}
 
 
@@ -425,6 +427,7 @@ def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWin
         ranges = sim.scan()
         likely, undefined, det_xy, det_conf = pipeline.process(ranges, lc_cfg)
         pose = sim.laser_pose()
+        window.add_ranges(pose, ranges, lc_cfg.angles())
         window.add_points(pose, likely, undefined)
         window.add_detections(pose, det_xy, det_conf)
 

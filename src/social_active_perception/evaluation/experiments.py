@@ -513,6 +513,22 @@ PRESET_NOTES: Dict[str, str] = {
 """One line per policy preset for the report (what it changes)."""
 
 
+def footprint_description(c: Dict[str, Any]) -> str:
+    """The footprint veto and the field-of-view margin of the tracked rule, as a sentence ('' when off)."""
+    text = ""
+    if c.get("fov_margin", 0) > 0:
+        text += (" The detection that completes these is >= %.2f rad inside the edge of the field of view."
+                 % c["fov_margin"])
+    if c.get("min_footprint_share", 0) > 0 or c.get("min_footprint_views", 0) > 0:
+        text += (" Footprint veto (perception/footprint.py): of the track's views with a measured outline (circle-fit "
+                 "RMS in the window's median scan), >= %.0f%% look like two legs (RMS %.3f-%.3f m), unless the track "
+                 "moved > %.2f m." % (100 * c["min_footprint_share"], c["min_footprint_rms"], c["max_footprint_rms"],
+                                      c["moving_spread"]))
+        if c.get("min_footprint_views", 0) > 0:
+            text += " A still track needs >= %d measured views." % c["min_footprint_views"]
+    return text
+
+
 def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str],
                      section: str = DEFAULT_SECTION, md_dir: Optional[str] = None) -> str:
     """The Markdown section of a campaign; ``images`` are linked relative to ``md_dir`` (default docs/)."""
@@ -525,7 +541,8 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
              "apart, with median confidence >= %.2f and in >= %.0f%% of the windows it was in the field of view."
              % (command, time.strftime("%Y-%m-%d"), detection_description(opts),
                 opts["classifier"], opts["policy_preset"], opts["conf_thresh"], c["gate"], c["min_snapshots"],
-                c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]), ""]
+                c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]) + footprint_description(c),
+             ""]
     checks = goal_checks(summary)
     if checks:
         lines += ["### Goals of issue 5, as measured by this run", "", "| goal | measured | met |", "|---|---|---|"]
@@ -646,8 +663,10 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
               "6.4.3 and 6.4.6." % c["min_baseline"],
               "- False people that the tracked rule keeps are detections that stay confident from several "
               "viewpoints; the *by the obstacle* lines say where they are (the thesis, 6.4.1, also names the cones "
-              "as its frequent false positive); removing them is the detector's job (Detection section), not the "
-              "policy's.",
+              "as its frequent false positive). The footprint veto (when on, see above) removes the round ones: "
+              "one scan of a cone and of a person seen from the side look alike, but the median of a still "
+              "window's scans shows whether the outline is one circle or two legs. Its price is recall: a "
+              "person seen only side-on or half hidden is not confirmed.",
               "- Airport: with the thesis rule, hundreds of false detections among 95 people make chance matches "
               "likely, so its fraction flatters every policy; the tracked rule needs a person to be re-detected "
               "near the same place from two robot positions, so a walking person counts only when two windows "

@@ -10,7 +10,10 @@ that scan, and :meth:`PerceptionWindow.snapshot` merges them:
   mean), so a leg seen in ten scans is one point and not two hundred beams - the thesis' points
   of Tables 5.5-5.12 are of that granularity;
 * detections: greedy merge by confidence within ``merge_radius`` (the NMS radius of DR-SPAAM);
-  a merged person keeps its best confidence and the number of scans it was seen in.
+  a merged person keeps its best confidence and the number of scans it was seen in;
+* footprint (beyond the thesis, when the raw scans were added with :meth:`PerceptionWindow.add_ranges`
+  and the laser stood still): each person's outline roundness in the per-beam median scan
+  (:mod:`~social_active_perception.perception.footprint`), ``nan`` when unknown.
 
 Shared by ``policy_node`` (ROS) and the in-process episode runner, so both see the same state.
 """
@@ -20,6 +23,11 @@ from dataclasses import dataclass
 from typing import List, Optional
 
 import numpy as np
+
+from social_active_perception.perception.footprint import FootprintConfig, footprint_rms, median_ranges
+
+STILL_TRANSLATION = 0.02  # m: the laser poses of a window this close count as one viewpoint (median scan)
+STILL_ROTATION = 0.01  # rad
 
 
 def laser_to_map(points_laser: np.ndarray, laser_pose) -> np.ndarray:
@@ -94,19 +102,27 @@ class Snapshot:
     all_confidence: np.ndarray  # (D,)
     laser_poses: np.ndarray  # (S, 3) laser pose of every scan in the window
     n_scans: int
+    people_footprint: Optional[np.ndarray] = None  # (P,) outline circle-fit RMS (m), nan = unknown; None = not measured
+
+    def footprint(self) -> np.ndarray:
+        """(P,) :attr:`people_footprint`, all ``nan`` when it was not measured."""
+        if self.people_footprint is None:
+            return np.full(len(self.people), np.nan)
+        return np.asarray(self.people_footprint, dtype=float).reshape(-1)
 
 
 class PerceptionWindow:
     """Collects classified scans and detections; ``snapshot()`` merges them (see module docstring)."""
 
     def __init__(self, point_resolution: float = 0.15, merge_radius: float = 0.5, conf_thresh: float = 0.35,
-                 min_support: int = 1) -> None:
+                 min_support: int = 1, footprint: Optional[FootprintConfig] = None) -> None:
         if point_resolution < 0 or merge_radius <= 0 or not 0 <= conf_thresh <= 1 or min_support < 1:
             raise ValueError("bad window parameters")
         self.point_resolution = float(point_resolution)
         self.merge_radius = float(merge_radius)
         self.conf_thresh = float(conf_thresh)
         self.min_support = int(min_support)
+        self.footprint_config = footprint or FootprintConfig()
         self.clear()
 
     def clear(self) -> None:
@@ -115,6 +131,10 @@ class PerceptionWindow:
         self._det_xy: List[np.ndarray] = []
         self._det_conf: List[np.ndarray] = []
         self._poses: List[np.ndarray] = []
+        self._ranges: List[np.ndarray] = []
+        self._range_pose: Optional[np.ndarray] = None
+        self._range_angles: Optional[np.ndarray] = None
+        self._moved = False
 
     @property
     def n_scans(self) -> int:
@@ -142,6 +162,38 @@ class PerceptionWindow:
         self._det_xy.append(laser_to_map(xy[ok], laser_pose))
         self._det_conf.append(conf[ok])
 
+    def add_ranges(self, laser_pose, ranges: np.ndarray, angles: np.ndarray) -> None:
+        """Add one raw scan (ranges (N,), beam angles (N,), laser frame) seen from ``laser_pose`` (map),
+        for the footprint of :meth:`snapshot`. A window whose poses or beam layout differ gives no footprint."""
+        pose = np.asarray(laser_pose, dtype=float).reshape(3)
+        r = np.asarray(ranges, dtype=float).reshape(-1)
+        a = np.asarray(angles, dtype=float).reshape(-1)
+        if r.shape != a.shape:
+            raise ValueError("%d ranges but %d angles" % (len(r), len(a)))
+        if not np.all(np.isfinite(pose)):
+            raise ValueError("laser pose must be finite, got %r" % (pose,))
+        if self._range_pose is None:
+            self._range_pose, self._range_angles = pose, a
+        else:
+            d_yaw = abs((pose[2] - self._range_pose[2] + np.pi) % (2 * np.pi) - np.pi)
+            if (np.hypot(*(pose[:2] - self._range_pose[:2])) > STILL_TRANSLATION or d_yaw > STILL_ROTATION
+                    or a.shape != self._range_angles.shape):
+                self._moved = True
+        self._ranges.append(r)
+
+    def _footprint(self, people_map: np.ndarray) -> Optional[np.ndarray]:
+        if not self._ranges:
+            return None
+        out = np.full(len(people_map), np.nan)
+        if self._moved or len(self._ranges) < self.footprint_config.min_scans or not len(people_map):
+            return out
+        x, y, yaw = (float(v) for v in self._range_pose)
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy = people_map[:, 0] - x, people_map[:, 1] - y
+        laser = np.column_stack([c * dx + s * dy, -s * dx + c * dy])
+        med, agreement = median_ranges(np.vstack(self._ranges), self.footprint_config.agree)
+        return footprint_rms(med, self._range_angles, laser, self.footprint_config, agreement)
+
     def snapshot(self) -> Snapshot:
         def cat(parts: List[np.ndarray], width: int) -> np.ndarray:
             return np.vstack(parts) if parts else np.zeros((0, width))
@@ -161,4 +213,5 @@ class PerceptionWindow:
             all_confidence=best,
             laser_poses=cat(self._poses, 3),
             n_scans=self.n_scans,
+            people_footprint=self._footprint(centres[keep]),
         )

@@ -20,13 +20,26 @@ the first snapshot at which all of these hold:
   from the new viewpoints instead of fading);
 * detected in at least ``min_hit_ratio`` of the windows in which its position was inside the
   laser's field of view (+-``half_fov`` about the laser's heading, closer than ``view_range``;
-  occlusions are not modelled, so this is a lower bound for people behind others).
+  occlusions are not modelled, so this is a lower bound for people behind others);
+* (``fov_margin`` > 0) the detection that completes these conditions lies at least ``fov_margin``
+  rad inside the edge of the field of view: there the detector sees a cut outline (a desk's side
+  cut by the edge looks like a leg);
+* footprint veto (beyond the thesis; see below to switch it off): of the views of the track with a measured outline
+  (:mod:`~social_active_perception.perception.footprint`: the circle-fit RMS of the window's
+  median scan; ``inf`` on a wall or a desk side), at least ``min_footprint_share`` look like two
+  legs: RMS in [``min_footprint_rms``, ``max_footprint_rms``]. A cone, bin or pole stays one clean
+  circle (below the band), a box corner is above it. Views without a measurement (far, partly
+  hidden, cut by the edge of the field of view, a walking person) do not count,
+  but a track needs at least ``min_footprint_views`` measured views - unless its detections
+  spread over more than ``moving_spread`` metres: a walking person's motion is its evidence.
+  ``min_footprint_share: 0`` with ``min_footprint_views: 0`` switches it off (session-3 rule), as
+  ``fov_margin: 0`` does the margin.
 
 Once confirmed, a track stays confirmed. Tracks are never deleted (a run is short).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
@@ -54,6 +67,12 @@ class ConfirmationConfig:
     view_range: float = 8.0
     laser_x: float = 0.202
     position: str = "mean"
+    fov_margin: float = 0.25
+    min_footprint_share: float = 0.34
+    min_footprint_views: int = 0
+    moving_spread: float = 0.5
+    min_footprint_rms: float = 0.03
+    max_footprint_rms: float = 0.045
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -62,10 +81,13 @@ class ConfirmationConfig:
             raise ValueError("position must be one of %s, got %r" % (POSITIONS, self.position))
         if self.min_snapshots < 1:
             raise ValueError("min_snapshots must be >= 1")
-        for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range"):
+        if self.min_footprint_views < 0:
+            raise ValueError("min_footprint_views must be >= 0")
+        for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range", "min_footprint_rms",
+                     "max_footprint_rms", "moving_spread", "fov_margin"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
-        for name in ("min_median_confidence", "min_hit_ratio"):
+        for name in ("min_median_confidence", "min_hit_ratio", "min_footprint_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError("%s must be in [0, 1]" % name)
 
@@ -109,6 +131,8 @@ class Track:
     hit_snapshots: List[int] = field(default_factory=list)
     confidences: List[float] = field(default_factory=list)
     robot_xy: List[np.ndarray] = field(default_factory=list)
+    footprints: List[float] = field(default_factory=list)  # measured outline RMS (m) of its detections
+    detection_xy: List[np.ndarray] = field(default_factory=list)  # map positions of its detections
     in_view: int = 0  # windows in which it was detected or inside the field of view
     confirmed_at: Optional[int] = None  # snapshot index of the confirmation
 
@@ -127,6 +151,19 @@ class Track:
     def hit_ratio(self) -> float:
         return self.hits / float(max(1, self.in_view))
 
+    def spread(self) -> float:
+        """Diagonal (m) of the bounding box of its detections' positions (how far it moved)."""
+        if len(self.detection_xy) < 2:
+            return 0.0
+        return float(np.hypot(*np.ptp(np.asarray(self.detection_xy), axis=0)))
+
+    def footprint_share(self, low: float, high: float) -> float:
+        """Share of its measured outlines with an RMS in [low, high] m (two legs); nan when none was measured."""
+        if not self.footprints:
+            return float("nan")
+        v = np.asarray(self.footprints)
+        return float(np.mean((v >= low) & (v <= high)))
+
 
 def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.ndarray:
     """(N,) bool: points ``xy`` (map) inside the laser's angular field and range (no occlusion)."""
@@ -142,8 +179,9 @@ def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.
 class PersonTracker:
     """Applies a :class:`ConfirmationConfig` to successive perception snapshots.
 
-    ``update(robot_pose, people, confidence, time)`` -> (P,) bool: which of this snapshot's
-    people belong to a confirmed person (with ``rule: any`` every one of them).
+    ``update(robot_pose, people, confidence, time, footprint=None)`` -> (P,) bool: which of this
+    snapshot's people belong to a confirmed person (with ``rule: any`` every one of them).
+    ``footprint`` (P,) is each person's outline RMS in m (nan: not measured).
     """
 
     def __init__(self, config: Optional[ConfirmationConfig] = None) -> None:
@@ -159,17 +197,38 @@ class PersonTracker:
         c = self.config
         return (t.hits >= c.min_snapshots and t.baseline() >= c.min_baseline
                 and float(np.median(t.confidences)) >= c.min_median_confidence
-                and t.hit_ratio() >= c.min_hit_ratio)
+                and t.hit_ratio() >= c.min_hit_ratio
+                and self._footprint_ok(t))
 
-    def update(self, robot_pose, people, confidence, time: float) -> np.ndarray:
+    def _footprint_ok(self, t: Track) -> bool:
+        """The footprint veto of the module docstring (True when it is off or does not apply)."""
+        c = self.config
+        if c.min_footprint_share <= 0 and c.min_footprint_views <= 0:
+            return True
+        if t.spread() > c.moving_spread:
+            return True
+        if len(t.footprints) < c.min_footprint_views:
+            return False
+        return not t.footprints or t.footprint_share(c.min_footprint_rms, c.max_footprint_rms) >= c.min_footprint_share
+
+    def update(self, robot_pose, people, confidence, time: float, footprint=None) -> np.ndarray:
         cfg = self.config
         robot = np.asarray(robot_pose, dtype=float).reshape(3)
         xy = as_points(people)
         conf = np.asarray(confidence, dtype=float).reshape(-1)
         if len(conf) != len(xy):
             raise ValueError("%d people but %d confidences" % (len(xy), len(conf)))
+        shape = (np.full(len(xy), np.nan) if footprint is None
+                 else np.array([np.nan if v is None else v for v in np.asarray(footprint, dtype=object).reshape(-1)],
+                               dtype=float))
+        if len(shape) != len(xy):
+            raise ValueError("%d people but %d footprints" % (len(xy), len(shape)))
         k = self.n_snapshots
         self.n_snapshots += 1
+        central = np.ones(len(xy), dtype=bool)
+        if cfg.fov_margin > 0 and len(xy):
+            inner = replace(cfg, half_fov=max(0.0, cfg.half_fov - cfg.fov_margin), view_range=float("inf"))
+            central = in_field_of_view(robot, xy, inner)
         assigned = np.full(len(xy), -1, dtype=np.int64)
         if self.tracks and len(xy):
             # the gate grows with the time since each track was last seen (walking people)
@@ -189,7 +248,6 @@ class PersonTracker:
             for j, t in enumerate(self.tracks):
                 if j in hit or view[j]:
                     t.in_view += 1
-        out = np.zeros(len(xy), dtype=bool)
         for i, j in enumerate(assigned.tolist()):
             t = self.tracks[j]
             n = t.hits
@@ -198,12 +256,14 @@ class PersonTracker:
             t.hit_snapshots.append(k)
             t.confidences.append(float(conf[i]))
             t.robot_xy.append(robot[:2].copy())
-        for j in hit:
+            t.detection_xy.append(xy[i].copy())
+            if not np.isnan(shape[i]):
+                t.footprints.append(float(shape[i]))
+        for j in set(assigned[central].tolist()):  # confirmed only when seen away from the edge of the view
             t = self.tracks[j]
             if t.confirmed_at is None and (cfg.rule == "any" or self._is_confirmed(t)):
                 t.confirmed_at = k
-        for i, j in enumerate(assigned.tolist()):
-            out[i] = self.tracks[j].confirmed_at is not None
+        out = np.array([self.tracks[j].confirmed_at is not None for j in assigned.tolist()], dtype=bool)
         self.last_assignment = assigned
         return out
 
