@@ -44,6 +44,15 @@ def test_plan_jobs_adds_lab_suites_per_compared_classifier_only():
     assert sum(1 for j in jobs if j[0] == "airport") == 2 * 2 + 3  # 2 deterministic x 2 scenarios + 3 baselines
 
 
+def test_plan_jobs_first_seed_shifts_every_suite():
+    args = argparse.Namespace(suite="all", lab_stop_rules=["tracked"], compare_presets=[], worlds=["lab_queue"],
+                              scenarios=["DANGER"], seeds=2, airport_seeds=1, first_seed=20, classifier="adaptive",
+                              compare_classifiers=[], learned_model=None, dqn_model=None)
+    jobs = experiments.plan_jobs(args)
+    assert sorted({j[4] for j in jobs if j[0] == "lab_tracked"}) == [20, 21]
+    assert {j[4] for j in jobs if j[0] == "airport"} == {20}
+
+
 def _comparison_records():
     recs = []
     for seed in range(2):

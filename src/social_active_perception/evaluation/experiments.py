@@ -164,24 +164,25 @@ def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, A
 
 def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
     jobs = []
+    first = int(getattr(args, "first_seed", 0))
     dets = deterministic_names({"compare_presets": getattr(args, "compare_presets", None)})
     if args.suite in ("lab", "all"):
         for rule in args.lab_stop_rules:
             for policy in dets:
                 for world in args.worlds or LAB_WORLDS:
                     for scenario in args.scenarios:
-                        for seed in range(args.seeds):
+                        for seed in range(first, first + args.seeds):
                             jobs.append((LAB_SUITES[rule], world, scenario, policy, seed))
         for classifier in compared_classifiers(getattr(args, "classifier", None),
                                                getattr(args, "compare_classifiers", None)):
             for rule in args.lab_stop_rules:
                 for world in args.worlds or LAB_WORLDS:
                     for scenario in args.scenarios:
-                        for seed in range(args.seeds):
+                        for seed in range(first, first + args.seeds):
                             jobs.append((suite_name(LAB_SUITES[rule], classifier), world, scenario, "deterministic",
                                          seed))
     if args.suite in ("airport", "all"):
-        for seed in range(args.airport_seeds):
+        for seed in range(first, first + args.airport_seeds):
             learned = [p for p in LEARNED_POLICIES if getattr(args, p + "_model", None)]
             for policy in tuple(dets) + AIRPORT_POLICIES[1:] + tuple(learned):
                 for scenario in (args.scenarios if policy in tuple(dets) + LEARNED_POLICIES else ("-",)):
@@ -702,6 +703,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--suite", choices=["lab", "airport", "all"], default="all")
     ap.add_argument("--seeds", type=int, default=10, help="seeds per lab configuration and scenario (thesis: 10)")
     ap.add_argument("--airport-seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="seeds are first_seed .. first_seed + N - 1 (a fresh range checks choices made on others)")
     ap.add_argument("--airport-budget", type=float, default=120.0, help="sim seconds per airport run")
     ap.add_argument("--worlds", nargs="*", default=None, help="subset of the lab worlds")
     ap.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
@@ -737,6 +740,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = ap.parse_args(argv)
     if args.detection == "drspaam" and not args.checkpoint:
         ap.error("--detection drspaam needs --checkpoint")
+    if args.first_seed < 0:
+        ap.error("--first-seed must be >= 0")
     try:
         overrides = dict(kv.split("=", 1) for kv in args.confirm)
         confirmation = load_confirmation_config(overrides=dict(overrides, rule="tracked"))
