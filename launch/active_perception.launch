@@ -14,6 +14,7 @@
   <arg name="log_file" default="" doc="JSON-lines step log (empty: none)"/>
   <arg name="shutdown_when_done" default="false"/>
   <arg name="move_base" default="move_base" doc="MoveBaseAction name (PAL: /move_base)"/>
+  <arg name="leg_footprint" default="true" doc="the policy reads the raw scan for the outline of the people's legs (footprint veto of config/policy.yaml confirmation)"/>
   <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
   <arg name="hybrid" default="true" doc="detector input: true = scan_likely (thesis hybrid), false = the raw scan"/>
   <arg name="checkpoint" default="models/dr_spaam_w0125_s4.pt" doc="detector checkpoint (relative to the package, or absolute)"/>
@@ -46,5 +47,7 @@
     <param name="log_file" value="$(arg log_file)"/>
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
     <param name="move_base_action" value="$(arg move_base)"/>
+    <param name="leg_footprint" value="$(arg leg_footprint)"/>
+    <remap from="scan" to="$(arg scan)"/>
   </node>
 </launch>

@@ -32,6 +32,7 @@
   <arg name="record" default="false" doc="record RViz headlessly (record_rviz: Xvfb + ffmpeg) until shutdown"/>
   <arg name="record_out" default="" doc="folder of the recording (empty: runs/rviz-TIMESTAMP in the package)"/>
   <arg name="use_sim_time" default="false" doc="true only to replay a bag with --clock or to try this file on the simulator"/>
+  <arg name="leg_footprint" default="true" doc="the policy reads the raw scan for the outline of the people's legs (footprint veto of config/policy.yaml confirmation)"/>
   <arg name="footprint_diameter" default="0.55" doc="m, TIAGo base footprint (radius 0.275 m) drawn in RViz"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
@@ -58,6 +59,8 @@
     <param name="map_frame" value="map"/>
     <param name="base_frame" value="base_footprint"/>
     <param name="move_base_action" value="$(arg move_base)"/>
+    <param name="leg_footprint" value="$(arg leg_footprint)"/>
+    <remap from="scan" to="$(arg scan)"/>
     <remap from="move_base" to="$(arg move_base)"/>
     <remap from="map" to="$(arg map)"/>
     <remap from="odom" to="$(arg odom)"/>

@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """rostest end to end: in a lab world the policy decides, sends move_base goals, the robot moves,
 the hidden person is confirmed (a detection within 0.5 m of the ground truth, in map) within a
-bounded time, and the loop survives a detector restart."""
+bounded time, the step log holds each person's leg-footprint measurement, and the loop survives a
+detector restart."""
 from __future__ import annotations
 
+import json
 import math
+import os
 import subprocess
 import sys
 import threading
@@ -104,6 +107,27 @@ class TestActivePerception(unittest.TestCase):
         n_det = self.n_detection_msgs
         self.assertTrue(self.wait(lambda: self.n_detection_msgs > n_det + 5, 60.0), "detector did not come back")
         self.assertTrue(self.wait(lambda: len(self.decisions) > n_dec, 90.0), "policy stopped deciding")
+
+    def test_3_step_log_has_a_leg_footprint_per_person(self):
+        # the policy node's own parameter (a unique file per run: $(anon) in the .test file)
+        path = rospy.get_param(rospy.get_param("~policy_node", "/active_perception_policy") + "/log_file")
+        self.assertTrue(self.wait(lambda: os.path.exists(path) and self._log_records(path), 60.0), "no step log")
+        records = self._log_records(path)
+        measured = 0
+        for rec in records:
+            state = rec["state_after"]
+            self.assertEqual(len(state["footprint"]), len(state["people"]))
+            for v in state["footprint"]:
+                # metres of circle-fit RMS, None = not measured, "inf" = on a wall or desk side
+                self.assertTrue(v is None or v == "inf" or 0.0 <= float(v) < 1.0, v)
+                measured += isinstance(v, float)
+        # the robot stands still while it perceives, and the person is within 3.5 m at some step
+        self.assertGreater(measured, 0, "no person's outline was measured in %d steps" % len(records))
+
+    @staticmethod
+    def _log_records(path):
+        with open(path) as f:
+            return [json.loads(line) for line in f.read().splitlines(True) if line.endswith("\n")]
 
 
 if __name__ == "__main__":

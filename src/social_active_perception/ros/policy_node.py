@@ -1,7 +1,9 @@
 """Active-perception policy node: thesis Algorithm 15 as a loop over move_base goals.
 
 Each step: collect ``~aggregation_window`` s of perception (``scan_likely``, ``scan_undefined``
-LaserScans and ``detections`` DetectedPeople, transformed into ``map`` with tf at their stamps) ->
+LaserScans and ``detections`` DetectedPeople, transformed into ``map`` with tf at their stamps;
+with ``~leg_footprint`` also the raw ``scan``, whose per-beam median gives each person's outline for
+the tracked rule's footprint veto, perception/footprint.py) ->
 snapshot (:class:`perception.window.PerceptionWindow`) -> reward of the previous action (Eq 5.20)
 -> decide (cluster, score, choose: :class:`policy.DeterministicPolicy`) -> send the goal to
 ``move_base`` and wait for the outcome -> publish ``policy/decision`` and log the step.
@@ -19,7 +21,8 @@ Private parameters:
   goal), ~log_file ("" = none; JSON lines, one flushed line per step), ~shutdown_when_done (false),
   ~map_frame (map), ~base_frame (base_footprint), ~move_base_action (move_base; PAL: /move_base),
   ~server_timeout (30 s), ~result_timeout (90 s),
-  ~start_delay (2 s).
+  ~start_delay (2 s), ~leg_footprint (true: subscribe to ``scan`` for the outline of the people's
+  legs; the people-first presets use it through config/policy.yaml ``confirmation``).
 """
 from __future__ import annotations
 
@@ -40,6 +43,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from social_active_perception.msg import DetectedPeople, PolicyDecision
+from social_active_perception.perception.footprint import footprint_json
 from social_active_perception.perception.window import PerceptionWindow, ranges_to_points
 from social_active_perception.policy import DeterministicPolicy, load_policy_config
 from social_active_perception.ros.grid_msgs import GridMsgError, grid_from_msg, pose2d_from_transform
@@ -111,6 +115,7 @@ class PolicyNode:
         self.start_delay = float(p.get("start_delay", 2.0))
         self.window = PerceptionWindow(float(p.get("point_resolution", 0.15)), 0.5,
                                        float(p.get("conf_thresh", 0.35)), int(p.get("min_support", 1)))
+        self.leg_footprint = bool(p.get("leg_footprint", True))  # raw scans for the people's leg outlines
         config = load_policy_config(overrides={"preset": preset, "scenario": self.scenario})
         self.policy = DeterministicPolicy(self.scenario, config)
         self.client = None if self.dry_run else MoveBaseClient(
@@ -129,6 +134,8 @@ class PolicyNode:
         rospy.Subscriber("scan_likely", LaserScan, self.on_scan, callback_args="likely", queue_size=5)
         rospy.Subscriber("scan_undefined", LaserScan, self.on_scan, callback_args="undefined", queue_size=5)
         rospy.Subscriber("detections", DetectedPeople, self.on_detections, queue_size=5)
+        if self.leg_footprint:
+            rospy.Subscriber("scan", LaserScan, self.on_raw_scan, queue_size=1)
         rospy.Subscriber("map", OccupancyGridMsg, self.on_map, queue_size=1)
         self.log = JsonLinesLog(self.log_path) if self.log_path else None
 
@@ -158,6 +165,21 @@ class PolicyNode:
                 self.window.add_points(pose, likely_laser=pts)
             else:
                 self.window.add_points(pose, undefined_laser=pts)
+
+    def on_raw_scan(self, msg: LaserScan) -> None:
+        """Raw scans of the window, for the people's outline (perception/footprint.py)."""
+        if not self.collecting:
+            return
+        try:
+            scan = scan_to_arrays(msg)
+        except ScanError as e:
+            rospy.logwarn_throttle(5.0, "%s: dropping raw scan: %s" % (rospy.get_name(), e))
+            return
+        pose = self.laser_pose(msg.header.frame_id, msg.header.stamp)
+        if pose is None:
+            return
+        with self.lock:
+            self.window.add_ranges(pose, scan.ranges, scan.angles)
 
     def on_detections(self, msg: DetectedPeople) -> None:
         if not self.collecting:
@@ -223,7 +245,8 @@ class PolicyNode:
             robot = self.robot_pose()
             if robot is None:
                 continue
-            decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people)
+            decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people, snap.people_confidence,
+                                          rospy.get_time() - t0, footprint=snap.footprint())
             if self.learned is not None:
                 goal, _ = self.learned.decide(robot, snap)
                 decision = replace(decision, goal=goal, target_kind=None, target_cluster=None, target_centroid=None,
@@ -292,7 +315,8 @@ class PolicyNode:
                       "state_after": {"likely": snap.likely.round(3).tolist(),
                                       "undefined": snap.undefined.round(3).tolist(),
                                       "people": snap.people.round(3).tolist(),
-                                      "confidences": snap.people_confidence.round(3).tolist()}}
+                                      "confidences": snap.people_confidence.round(3).tolist(),
+                                      "footprint": [footprint_json(v) for v in snap.footprint()]}}
             self.log.write(record)
 
     def publish_clusters(self, d) -> None:
