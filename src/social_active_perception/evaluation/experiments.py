@@ -527,6 +527,9 @@ def footprint_description(c: Dict[str, Any]) -> str:
                                       c["moving_spread"]))
         if c.get("min_footprint_views", 0) > 0:
             text += " A still track needs >= %d measured views." % c["min_footprint_views"]
+        text += (" (The veto's thresholds and the margin were chosen on scratch lab runs of seeds 0-5 and 10-15; "
+                 "`--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 fov_margin=0` "
+                 "switches both off.)")
     return text
 
 
