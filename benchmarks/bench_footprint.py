@@ -22,6 +22,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
+from bench_policy import time_ms
 from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section
 from social_active_perception.perception.footprint import footprint_rms, median_ranges
 from social_active_perception.perception.window import PerceptionWindow
@@ -41,16 +42,6 @@ def make_window_inputs(seed: int = 0):
     clean = wall_and_circles_ranges(ANGLES, wall_x=5.0, circles=circles).astype(float)
     scans = clean[None, :] + rng.normal(0.0, 0.06, size=(N_SCANS, len(ANGLES)))
     return scans, np.vstack([people, cones])
-
-
-def time_ms(fn: Callable[[], object], repeats: int) -> np.ndarray:
-    fn()  # warm-up
-    out = np.empty(repeats)
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out[i] = (time.perf_counter() - t0) * 1e3
-    return out
 
 
 def window_case(scans: np.ndarray, det: np.ndarray, with_ranges: bool) -> Callable[[], object]:
