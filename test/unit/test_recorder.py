@@ -306,12 +306,13 @@ def test_library_records_with_fake_programs(tmp_path, fake_x):
     """Start / snapshot / stop order and the SIGINT that finalises the video, with a fake ffmpeg."""
     bin_dir, sock = fake_x
     _script(bin_dir / "rviz", "#!/bin/sh\ntrap 'exit 0' TERM\nwhile :; do sleep 0.05; done\n")
+    # the trap comes first: under load the recorder's SIGINT can arrive while the script still starts
     _script(bin_dir / "ffmpeg", """#!/bin/sh
+trap 'echo finalised > "$last"; exit 0' INT
 for last; do :; done
 case "$last" in
   *.png) echo png > "$last"; exit 0 ;;
 esac
-trap 'echo finalised > "$last"; exit 0' INT
 while :; do sleep 0.05; done
 """)
     _script(bin_dir / "xwininfo", "#!/bin/sh\necho '0x200010 \"active_perception.rviz - RViz\"'\n")
@@ -321,6 +322,7 @@ while :; do sleep 0.05; done
                       settle=0.0) as r:
         path = r.snapshot("first")
         assert r.elapsed >= 0.0
+        time.sleep(0.5)  # a real recording lasts; the fake ffmpeg has installed its trap by now
     assert time.time() - t0 < 30
     assert open(path).read().strip() == "png" and path == str(out / "first.png")
     assert (out / "rviz.mp4").read_text().strip() == "finalised"  # ffmpeg got SIGINT
