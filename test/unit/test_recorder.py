@@ -5,6 +5,7 @@ The real recording (Xvfb + rviz + ffmpeg against a simulator) is test/integratio
 from __future__ import annotations
 
 import os
+import signal
 import stat
 import time
 
@@ -302,11 +303,26 @@ def test_rviz_crash_is_reported_and_everything_stopped(tmp_path, fake_x):
     assert (out / "recording.json").exists()
 
 
-def test_library_records_with_fake_programs(tmp_path, fake_x):
-    """Start / snapshot / stop order and the SIGINT that finalises the video, with a fake ffmpeg."""
+@pytest.mark.parametrize("parent_ignores_sigint", [False, True])
+def test_library_records_with_fake_programs(tmp_path, fake_x, parent_ignores_sigint):
+    """Start / snapshot / stop order and the SIGINT that finalises the video, with a fake ffmpeg.
+
+    Also when the recorder runs in a background job (``nohup ... &``), which starts with SIGINT
+    ignored: the children must still get SIGINT's default action, or the shell's trap is refused.
+    """
     bin_dir, sock = fake_x
+    if parent_ignores_sigint:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            _record_with_fakes(tmp_path, bin_dir, sock)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+    else:
+        _record_with_fakes(tmp_path, bin_dir, sock)
+
+
+def _record_with_fakes(tmp_path, bin_dir, sock):
     _script(bin_dir / "rviz", "#!/bin/sh\ntrap 'exit 0' TERM\nwhile :; do sleep 0.05; done\n")
-    # the trap comes first: under load the recorder's SIGINT can arrive while the script still starts
     _script(bin_dir / "ffmpeg", """#!/bin/sh
 trap 'echo finalised > "$last"; exit 0' INT
 for last; do :; done
@@ -322,7 +338,6 @@ while :; do sleep 0.05; done
                       settle=0.0) as r:
         path = r.snapshot("first")
         assert r.elapsed >= 0.0
-        time.sleep(0.5)  # a real recording lasts; the fake ffmpeg has installed its trap by now
     assert time.time() - t0 < 30
     assert open(path).read().strip() == "png" and path == str(out / "first.png")
     assert (out / "rviz.mp4").read_text().strip() == "finalised"  # ffmpeg got SIGINT

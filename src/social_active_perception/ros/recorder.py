@@ -422,6 +422,12 @@ def _tail(path: str, lines: int = 15) -> str:
     return "\n".join("    " + s for s in text.splitlines()[-lines:])
 
 
+def _default_sigint() -> None:
+    """In the child, between fork and exec: SIGINT and SIGQUIT back to their default action."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGQUIT, signal.SIG_DFL)
+
+
 class Child:
     """A subprocess in its own process group (session), output to a log file."""
 
@@ -431,9 +437,12 @@ class Child:
         self.log_path = log_path
         self._log = open(log_path, "ab")
         try:
+            # Started from a background job (`nohup ... &`), we inherit SIGINT ignored, and so would the
+            # children: their SIGINT stop (ffmpeg's trailer, the footprint publisher) would not work.
+            ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
             self.proc = subprocess.Popen(
                 cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT, env=env,
-                start_new_session=True,
+                start_new_session=True, preexec_fn=_default_sigint if ignored else None,
             )
         except OSError as e:
             self._log.close()
