@@ -13,7 +13,7 @@ noise by about sqrt(S), and the outline becomes measurable.
 least-squares circle (Kasa fit). Measured in the lab worlds (1 s windows, 10 scans): cones
 0.012-0.022 m, bins 0.013-0.024, poles 0.003-0.019 (10th-90th percentile), people 0.013-0.036 with
 a median of 0.032 (side-on people are round too). ``policy.confirmation`` uses it as a veto: a
-track whose median footprint stays round is not confirmed.
+still track is confirmed only when a share of its measured outlines looks like two legs.
 
 Frames: everything is in the laser frame of the still robot (``base_laser_link``), metres and
 radians. ``nan`` means *no shape measured*: too few points, too far, partly hidden, cut by the
@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+
+from social_active_perception.perception import leg_classifier as lc
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,16 @@ def footprint_json(value: float):
     return "inf" if np.isinf(value) else round(float(value), 4)
 
 
+def footprints_from_json(values, n: int) -> np.ndarray:
+    """(n,) footprints from :func:`footprint_json` values (None -> nan, "inf" -> inf); None -> all nan."""
+    if values is None:
+        return np.full(n, np.nan)
+    out = np.array([np.nan if v is None else float(v) for v in values], dtype=float).reshape(-1)
+    if len(out) != n:
+        raise ValueError("%d people but %d footprints" % (n, len(out)))
+    return out
+
+
 def median_ranges(scans: np.ndarray, agree: float = FootprintConfig.agree):
     """Per-beam median of ``scans`` (S, N) -> (median (N,), agreement (N,)).
 
@@ -83,28 +95,23 @@ def median_ranges(scans: np.ndarray, agree: float = FootprintConfig.agree):
 
 
 def circle_fit(points: np.ndarray):
-    """Least-squares circle through (K, 2) points (Kasa fit) -> (cx, cy, r, rms residual); K >= 3."""
+    """Least-squares circle through (K, 2) points (the leg classifier's Kasa fit) -> (cx, cy, r, rms residual)."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(p) < 3:
         raise ValueError("a circle fit needs >= 3 points, got %d" % len(p))
-    mean = p.mean(axis=0)
-    q = p - mean  # centred for conditioning
-    a = np.column_stack([q, np.ones(len(q))])
-    b = (q ** 2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    cx, cy = 0.5 * sol[0], 0.5 * sol[1]
-    r = float(np.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0)))
-    res = np.hypot(q[:, 0] - cx, q[:, 1] - cy) - r
-    return float(cx + mean[0]), float(cy + mean[1]), r, float(np.sqrt(np.mean(res ** 2)))
+    centres, radii = lc.circle_least_squares(p, np.zeros(len(p), dtype=np.int64), 1)
+    (cx, cy), r = centres[0], float(radii[0])
+    res = np.hypot(p[:, 0] - cx, p[:, 1] - cy) - r
+    return float(cx), float(cy), r, float(np.sqrt(np.mean(res ** 2)))
 
 
 def segment_labels(points: np.ndarray, jump: float) -> np.ndarray:
-    """(K,) segment index of consecutive (beam-ordered) points; a gap > ``jump`` m starts a new one."""
+    """(K,) segment index of consecutive (beam-ordered) points; a gap > ``jump`` m starts a new one
+    (the leg classifier's fixed-distance grouping, Alg 7)."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(p) == 0:
-        return np.zeros(0, dtype=np.int64)
-    gaps = np.hypot(*np.diff(p, axis=0).T) > jump
-    return np.concatenate([[0], np.cumsum(gaps)]).astype(np.int64)
+    n = len(p)
+    labels, _ = lc.group_points(p, np.arange(n), np.zeros(n), 0.0, lc.GroupingParams(mode="fixed", min_distance=jump))
+    return labels
 
 
 def footprint_rms(ranges: np.ndarray, angles: np.ndarray, centres, config: FootprintConfig = FootprintConfig(),

@@ -38,6 +38,16 @@ def laser_to_map(points_laser: np.ndarray, laser_pose) -> np.ndarray:
     return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=1)
 
 
+def map_to_laser(points_map: np.ndarray, laser_pose) -> np.ndarray:
+    """Transform (N, 2) points from ``map`` into the laser frame whose pose in ``map`` is [x, y, yaw]
+    (the inverse of :func:`laser_to_map`)."""
+    p = np.asarray(points_map, dtype=float).reshape(-1, 2)
+    x, y, yaw = (float(v) for v in laser_pose)
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = p[:, 0] - x, p[:, 1] - y
+    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+
+
 def ranges_to_points(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """(K, 2) laser-frame points of the finite ranges (the classified scans hold inf elsewhere)."""
     r = np.asarray(ranges, dtype=float).reshape(-1)
@@ -187,10 +197,7 @@ class PerceptionWindow:
         out = np.full(len(people_map), np.nan)
         if self._moved or len(self._ranges) < self.footprint_config.min_scans or not len(people_map):
             return out
-        x, y, yaw = (float(v) for v in self._range_pose)
-        c, s = np.cos(yaw), np.sin(yaw)
-        dx, dy = people_map[:, 0] - x, people_map[:, 1] - y
-        laser = np.column_stack([c * dx + s * dy, -s * dx + c * dy])
+        laser = map_to_laser(people_map, self._range_pose)
         med, agreement = median_ranges(np.vstack(self._ranges), self.footprint_config.agree)
         return footprint_rms(med, self._range_angles, laser, self.footprint_config, agreement)
 

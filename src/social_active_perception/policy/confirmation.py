@@ -46,6 +46,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.perception.footprint import footprints_from_json
 from social_active_perception.policy.memory import as_points
 
 RULES = ("any", "tracked")
@@ -218,11 +219,7 @@ class PersonTracker:
         conf = np.asarray(confidence, dtype=float).reshape(-1)
         if len(conf) != len(xy):
             raise ValueError("%d people but %d confidences" % (len(xy), len(conf)))
-        shape = (np.full(len(xy), np.nan) if footprint is None
-                 else np.array([np.nan if v is None else v for v in np.asarray(footprint, dtype=object).reshape(-1)],
-                               dtype=float))
-        if len(shape) != len(xy):
-            raise ValueError("%d people but %d footprints" % (len(xy), len(shape)))
+        shape = footprints_from_json(footprint, len(xy))
         k = self.n_snapshots
         self.n_snapshots += 1
         central = np.ones(len(xy), dtype=bool)

@@ -148,17 +148,23 @@ class PolicyNode:
             return None
         return pose2d_from_transform(t.transform)
 
-    def on_scan(self, msg: LaserScan, kind: str) -> None:
+    def scan_and_pose(self, msg: LaserScan, kind: str):
+        """(scan arrays, laser pose in map) of a scan of the window, or None (not collecting, bad scan, no tf)."""
         if not self.collecting:
-            return
+            return None
         try:
             scan = scan_to_arrays(msg)
         except ScanError as e:
             rospy.logwarn_throttle(5.0, "%s: dropping %s scan: %s" % (rospy.get_name(), kind, e))
-            return
+            return None
         pose = self.laser_pose(msg.header.frame_id, msg.header.stamp)
-        if pose is None:
+        return None if pose is None else (scan, pose)
+
+    def on_scan(self, msg: LaserScan, kind: str) -> None:
+        got = self.scan_and_pose(msg, kind)
+        if got is None:
             return
+        scan, pose = got
         pts = ranges_to_points(scan.ranges, scan.angles)
         with self.lock:
             if kind == "likely":
@@ -168,18 +174,10 @@ class PolicyNode:
 
     def on_raw_scan(self, msg: LaserScan) -> None:
         """Raw scans of the window, for the people's outline (perception/footprint.py)."""
-        if not self.collecting:
-            return
-        try:
-            scan = scan_to_arrays(msg)
-        except ScanError as e:
-            rospy.logwarn_throttle(5.0, "%s: dropping raw scan: %s" % (rospy.get_name(), e))
-            return
-        pose = self.laser_pose(msg.header.frame_id, msg.header.stamp)
-        if pose is None:
-            return
-        with self.lock:
-            self.window.add_ranges(pose, scan.ranges, scan.angles)
+        got = self.scan_and_pose(msg, "raw")
+        if got is not None:
+            with self.lock:
+                self.window.add_ranges(got[1], got[0].ranges, got[0].angles)
 
     def on_detections(self, msg: DetectedPeople) -> None:
         if not self.collecting:

@@ -30,6 +30,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from social_active_perception.perception.window import map_to_laser
 from social_active_perception.sim.simulator import SimConfig, Simulator, load_sim_config
 from social_active_perception.sim.world import (
     OBSTACLE_PRESETS,
@@ -71,13 +72,8 @@ def sim_config(layout: str = "tiago", base: Optional[SimConfig] = None) -> SimCo
     return dataclasses.replace(base, laser=laser)
 
 
-def to_laser_frame(points_map: Any, laser_pose: Sequence[float]) -> np.ndarray:
-    """Points (M, 2) from ``map`` into the laser frame whose pose in ``map`` is ``(x, y, theta)``."""
-    p = np.asarray(points_map, dtype=np.float64).reshape(-1, 2)
-    x, y, th = float(laser_pose[0]), float(laser_pose[1]), float(laser_pose[2])
-    c, s = math.cos(th), math.sin(th)
-    dx, dy = p[:, 0] - x, p[:, 1] - y
-    return np.stack((c * dx + s * dy, -s * dx + c * dy), axis=1)
+to_laser_frame = map_to_laser
+"""Points (M, 2) from ``map`` into the laser frame whose pose in ``map`` is ``(x, y, theta)``."""
 
 
 def people_in_laser_frame(sim: Simulator) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
