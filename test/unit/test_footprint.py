@@ -9,6 +9,7 @@ import pytest
 from social_active_perception.perception.footprint import (
     FootprintConfig,
     circle_fit,
+    footprint_fit,
     footprint_rms,
     median_ranges,
     segment_labels,
@@ -102,6 +103,40 @@ def test_legs_in_line_hide_each_other_and_look_round():
     # seen exactly from the side, the nearer leg hides the other one: one circle, as a cone
     ranges = wall_and_circles_ranges(ANGLES, wall_x=6.0, circles=two_legs((2.0, 0.0), across=False)).astype(float)
     assert rms_at(ranges, (2.0, 0.0)) < 1e-6
+
+
+def test_footprint_fit_gives_the_circle_radius_when_the_rms_is_a_number():
+    circles = np.vstack([[[2.0, 0.6, 0.11]], two_legs((2.5, -0.5), across=False)])
+    ranges = wall_and_circles_ranges(ANGLES, wall_x=3.0, circles=circles).astype(float)
+    fit = footprint_fit(ranges, ANGLES, np.array([[2.0, 0.6], [2.5, -0.5], [3.0, 1.5], [1.0, -1.5]]))
+    assert fit.shape == (4, 2)
+    assert fit[0] == pytest.approx([0.0, 0.11], abs=1e-6)  # a cone: exact circle of its radius
+    assert fit[1] == pytest.approx([0.0, 0.0666], abs=1e-6)  # legs in line: the nearer leg's radius
+    assert math.isinf(fit[2, 0]) and math.isnan(fit[2, 1])  # on the wall: no radius
+    assert np.isnan(fit[3]).all()  # nothing there: unknown
+    np.testing.assert_array_equal(footprint_rms(ranges, ANGLES, np.array([[2.0, 0.6]])), fit[:1, 0])
+
+
+def test_noisy_median_scan_tells_one_leg_from_a_cone_and_a_pole_by_radius():
+    # noise-free objects seen through 10-scan windows of the simulator's noise (0.06 m), 100 windows each:
+    # the Kasa radius is biased low by the noise, but one leg (0.0666 m), a cone (0.11 m) and a pole
+    # (0.03 m) stay apart at 1.5-3 m - the band [0.04, 0.06] of config/policy.yaml
+    rng = np.random.default_rng(2)
+    for distance in (1.5, 3.0):
+        radii = {}
+        for name, r in (("leg", 0.0666), ("cone", 0.11), ("pole", 0.03)):
+            clean = wall_and_circles_ranges(ANGLES, wall_x=6.0, circles=[[distance, 0.0, r]]).astype(float)
+            values = []
+            for _ in range(100):
+                med, agreement = median_ranges(clean[None, :] + rng.normal(0.0, 0.06, size=(10, len(ANGLES))))
+                values.append(footprint_fit(med, ANGLES, np.array([[distance, 0.0]]), CFG, agreement)[0, 1])
+            v = np.array(values)
+            radii[name] = v[np.isfinite(v)]
+        leg_in = np.mean((radii["leg"] >= 0.04) & (radii["leg"] <= 0.06))
+        assert leg_in > 0.8, (distance, leg_in)
+        assert np.mean((radii["cone"] >= 0.04) & (radii["cone"] <= 0.06)) < 0.05
+        if len(radii["pole"]) > 10:  # at 3 m a pole has < 5 beams: unknown
+            assert np.mean((radii["pole"] >= 0.04) & (radii["pole"] <= 0.06)) < 0.1
 
 
 def test_a_detection_on_a_wall_is_larger_than_a_person():

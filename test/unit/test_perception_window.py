@@ -111,6 +111,8 @@ def test_snapshot_footprint_of_still_window_tells_legs_from_a_cone():
     # people are sorted by confidence (equal here, so in input order): legs, then the cone
     assert 0.03 <= fp[0] <= 0.045
     assert fp[1] < 1e-6
+    radius = snap.outline_radius()
+    assert radius.shape == (2,) and radius[1] == pytest.approx(0.11, abs=1e-6)  # the cone's own radius
 
 
 def test_snapshot_footprint_unknown_when_the_laser_moved_or_too_few_scans():
@@ -126,8 +128,9 @@ def test_snapshot_without_raw_scans_has_no_footprint():
     w = pw.PerceptionWindow(0.15, 0.5, 0.35)
     w.add_detections([0.0, 0.0, 0.0], np.array([[2.0, 0.5]]), np.array([0.9]))
     snap = w.snapshot()
-    assert snap.people_footprint is None
+    assert snap.people_footprint is None and snap.people_outline_radius is None
     assert np.isnan(snap.footprint()).all() and snap.footprint().shape == (1,)
+    assert np.isnan(snap.outline_radius()).all() and snap.outline_radius().shape == (1,)
 
 
 def test_add_ranges_rejects_bad_input():

@@ -12,8 +12,14 @@ noise by about sqrt(S), and the outline becomes measurable.
 ``footprint_rms`` is the root-mean-square distance (m) of an object's median-scan points to their
 least-squares circle (Kasa fit). Measured in the lab worlds (1 s windows, 10 scans): cones
 0.012-0.022 m, bins 0.013-0.024, poles 0.003-0.019 (10th-90th percentile), people 0.013-0.036 with
-a median of 0.032 (side-on people are round too). ``policy.confirmation`` uses it as a veto: a
-still track is confirmed only when a share of its measured outlines looks like two legs.
+a median of 0.032 (side-on people are round too). ``footprint_fit`` also gives the fitted circle's
+radius: a round person (one leg hidden behind the other, or behind another person) is one leg's
+circle, smaller than a cone and larger than a pole. In the lab worlds the round outlines (RMS <
+0.03 m) fit, 5th-95th percentile: poles 0.022-0.040 m, cones 0.074-0.097, bins 0.109-0.137; 41 % of
+the people's round outlines fit 0.04-0.06 m (one 0.067 m leg, the Kasa fit biased low by the
+noise), the others are two legs merged into one larger bulge. ``policy.confirmation`` uses both as
+a veto: a still track is confirmed only when a share of its measured outlines looks like two legs
+or like one leg.
 
 Frames: everything is in the laser frame of the still robot (``base_laser_link``), metres and
 radians. ``nan`` means *no shape measured*: too few points, too far, partly hidden, cut by the
@@ -116,7 +122,13 @@ def segment_labels(points: np.ndarray, jump: float) -> np.ndarray:
 
 def footprint_rms(ranges: np.ndarray, angles: np.ndarray, centres, config: FootprintConfig = FootprintConfig(),
                   agreement: Optional[np.ndarray] = None) -> np.ndarray:
-    """(P,) circle-fit RMS (m) of the outline at each of ``centres`` (P, 2) in a (median) scan.
+    """(P,) circle-fit RMS (m) of each outline: column 0 of :func:`footprint_fit`."""
+    return footprint_fit(ranges, angles, centres, config, agreement)[:, 0]
+
+
+def footprint_fit(ranges: np.ndarray, angles: np.ndarray, centres, config: FootprintConfig = FootprintConfig(),
+                  agreement: Optional[np.ndarray] = None) -> np.ndarray:
+    """(P, 2) [circle-fit RMS, circle radius] (m) of the outline at each of ``centres`` (P, 2) in a (median) scan.
 
     The outline of a detection is every segment (:func:`segment_labels`) with a point within
     ``config.radius`` of its centre, nearest first while it stays a person's size (``max_extent``);
@@ -128,10 +140,12 @@ def footprint_rms(ranges: np.ndarray, angles: np.ndarray, centres, config: Footp
     the detection lies on a segment longer than a person (a wall, a desk side). A leg hidden
     whole by an object that does not touch the other leg's outline is not noticed: the visible leg
     is a clean circle (conservative: it counts against the person; measured, checking for such
-    shadows let more cones through than it saved people).
+    shadows let more cones through than it saved people). The radius (column 1) is the fitted
+    circle's, ``nan`` unless the RMS is finite; the Kasa fit of a half-seen circle under the
+    window's noise is biased low (about 0.05 m for a 0.067 m leg, 0.085 m for a 0.11 m cone at 1-3 m).
     """
     c = np.asarray(centres, dtype=float).reshape(-1, 2)
-    out = np.full(len(c), np.nan)
+    out = np.full((len(c), 2), np.nan)
     r = np.asarray(ranges, dtype=float).reshape(-1)
     a = np.asarray(angles, dtype=float).reshape(-1)
     if r.shape != a.shape:
@@ -149,11 +163,12 @@ def footprint_rms(ranges: np.ndarray, angles: np.ndarray, centres, config: Footp
             continue
         member = _outline(pts, labels, centre, config)
         if member is None:
-            out[i] = np.inf
+            out[i, 0] = np.inf
         elif (member.sum() >= config.min_points and not _occluded(rng, member)
                 and not _cut_by_fov(beams, member, len(r))
                 and (agree is None or float(agree[member].mean()) >= config.min_agreement)):
-            out[i] = circle_fit(pts[member])[3]
+            fit = circle_fit(pts[member])
+            out[i] = fit[3], fit[2]
     return out
 
 

@@ -24,7 +24,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from social_active_perception.perception.footprint import FootprintConfig, footprint_rms, median_ranges
+from social_active_perception.perception.footprint import FootprintConfig, footprint_fit, median_ranges
 
 STILL_TRANSLATION = 0.02  # m: the laser poses of a window this close count as one viewpoint (median scan)
 STILL_ROTATION = 0.01  # rad
@@ -113,12 +113,19 @@ class Snapshot:
     laser_poses: np.ndarray  # (S, 3) laser pose of every scan in the window
     n_scans: int
     people_footprint: Optional[np.ndarray] = None  # (P,) outline circle-fit RMS (m), nan = unknown; None = not measured
+    people_outline_radius: Optional[np.ndarray] = None  # (P,) that circle's radius (m), nan = unknown
 
     def footprint(self) -> np.ndarray:
         """(P,) :attr:`people_footprint`, all ``nan`` when it was not measured."""
         if self.people_footprint is None:
             return np.full(len(self.people), np.nan)
         return np.asarray(self.people_footprint, dtype=float).reshape(-1)
+
+    def outline_radius(self) -> np.ndarray:
+        """(P,) :attr:`people_outline_radius`, all ``nan`` when it was not measured."""
+        if self.people_outline_radius is None:
+            return np.full(len(self.people), np.nan)
+        return np.asarray(self.people_outline_radius, dtype=float).reshape(-1)
 
 
 class PerceptionWindow:
@@ -192,14 +199,15 @@ class PerceptionWindow:
         self._ranges.append(r)
 
     def _footprint(self, people_map: np.ndarray) -> Optional[np.ndarray]:
+        """(P, 2) [RMS, radius] of :func:`footprint_fit`; None without raw scans."""
         if not self._ranges:
             return None
-        out = np.full(len(people_map), np.nan)
+        out = np.full((len(people_map), 2), np.nan)
         if self._moved or len(self._ranges) < self.footprint_config.min_scans or not len(people_map):
             return out
         laser = map_to_laser(people_map, self._range_pose)
         med, agreement = median_ranges(np.vstack(self._ranges), self.footprint_config.agree)
-        return footprint_rms(med, self._range_angles, laser, self.footprint_config, agreement)
+        return footprint_fit(med, self._range_angles, laser, self.footprint_config, agreement)
 
     def snapshot(self) -> Snapshot:
         def cat(parts: List[np.ndarray], width: int) -> np.ndarray:
@@ -210,6 +218,7 @@ class PerceptionWindow:
         conf = np.concatenate(self._det_conf) if self._det_conf else np.zeros(0)
         centres, best, support = merge_detections(cat(self._det_xy, 2), conf, self.merge_radius)
         keep = (best >= self.conf_thresh) & (support >= self.min_support)
+        fit = self._footprint(centres[keep])
         return Snapshot(
             likely=likely,
             undefined=undefined,
@@ -220,5 +229,6 @@ class PerceptionWindow:
             all_confidence=best,
             laser_poses=cat(self._poses, 3),
             n_scans=self.n_scans,
-            people_footprint=self._footprint(centres[keep]),
+            people_footprint=None if fit is None else fit[:, 0],
+            people_outline_radius=None if fit is None else fit[:, 1],
         )
