@@ -132,5 +132,10 @@ confirmation:
   min_footprint_share: 0.34   # share of the track's measured outlines that must look like two legs
   min_footprint_rms: 0.03     # m, two legs: circle-fit RMS of the outline in the median scan >= this ...
   max_footprint_rms: 0.045    # m, ... and <= this (box corners are above)
+  # A round outline (RMS < min_footprint_rms) also looks like a person when its fitted circle has one
+  # leg's radius (the other leg hidden behind it): Kasa fits of the median scan, biased low by the noise,
+  # give 0.044-0.059 m for a 0.067 m leg, 0.074-0.099 for a cone, <= 0.04 for a pole. 0 / 0: off.
+  min_leg_radius: 0.04        # m, fitted radius of one leg >= this ...
+  max_leg_radius: 0.06        # m, ... and <= this
   min_footprint_views: 0      # measured outlines a still track needs (0: unmeasured tracks are not vetoed)
   moving_spread: 0.5          # m, a track whose detections spread farther moved: no footprint veto

@@ -117,9 +117,12 @@ class TestActivePerception(unittest.TestCase):
         for rec in records:
             state = rec["state_after"]
             self.assertEqual(len(state["footprint"]), len(state["people"]))
-            for v in state["footprint"]:
+            self.assertEqual(len(state["outline_radius"]), len(state["people"]))
+            for v, r in zip(state["footprint"], state["outline_radius"]):
                 # metres of circle-fit RMS, None = not measured, "inf" = on a wall or desk side
                 self.assertTrue(v is None or v == "inf" or 0.0 <= float(v) < 1.0, v)
+                # the fitted circle's radius exists exactly when the RMS is a number
+                self.assertEqual(isinstance(v, float), isinstance(r, float), (v, r))
                 measured += isinstance(v, float)
         # the robot stands still while it perceives, and the person is within 3.5 m at some step
         self.assertGreater(measured, 0, "no person's outline was measured in %d steps" % len(records))

@@ -279,11 +279,35 @@ def test_fov_margin_confirms_only_away_from_the_edge_of_the_view():
     assert t.update([0.0, 1.0, 1.57], person, [0.9], 2.0).tolist() == [True]
 
 
+def test_one_round_leg_counts_as_a_person_but_a_cone_or_pole_does_not():
+    views = [0.012, 0.015, 0.011]  # round from every viewpoint
+    def run(radii, cfg=VETO):
+        t = PersonTracker(cfg)
+        return [t.update(v, PERSON, [0.9], float(k), footprint=[f], outline_radius=[r]).tolist()[0]
+                for k, (v, f, r) in enumerate(zip(VIEWS, views, radii))]
+    assert VETO.min_leg_radius == 0.04 and VETO.max_leg_radius == 0.06
+    # the Kasa radius of one 0.067 m leg in the median scan (~0.05 m): a person seen side-on
+    assert run([0.05, 0.052, 0.048]) == [False, True, True]
+    assert run([0.085, 0.09, 0.08]) == [False, False, False]  # a cone (r 0.11 m fits ~0.085)
+    assert run([0.028, 0.03, 0.025]) == [False, False, False]  # a pole
+    assert run([None, None, None]) == [False, False, False]  # radius unknown: the RMS alone decides
+    assert run([0.05, 0.052, 0.048], replace(VETO, max_leg_radius=0.0)) == [False, False, False]  # band off
+    # both band edges count; a two-leg RMS counts whatever its radius
+    t = PersonTracker(VETO)
+    for k, (f, r) in enumerate([(0.012, 0.04), (0.012, 0.06), (0.035, 0.2), (0.012, 0.07)]):
+        t.update(VIEWS[k % 3], PERSON, [0.9], float(k), footprint=[f], outline_radius=[r])
+    assert t.tracks[0].footprint_share(0.03, 0.045, 0.04, 0.06) == pytest.approx(0.75)
+    assert t.tracks[0].footprint_share(0.03, 0.045) == pytest.approx(0.25)
+
+
 def test_footprint_length_must_match_and_parameters_are_checked():
     with pytest.raises(ValueError):
         PersonTracker(VETO).update([0, 0, 0], PERSON, [0.9], 0.0, footprint=[0.01, 0.02])
+    with pytest.raises(ValueError):
+        PersonTracker(VETO).update([0, 0, 0], PERSON, [0.9], 0.0, footprint=[0.01], outline_radius=[0.05, 0.05])
     for bad in ({"min_footprint_share": 1.5}, {"min_footprint_views": -1}, {"fov_margin": -0.1},
-                {"min_footprint_rms": -0.01}, {"moving_spread": -1.0}):
+                {"min_footprint_rms": -0.01}, {"moving_spread": -1.0}, {"min_leg_radius": 0.07},
+                {"min_leg_radius": -0.01, "max_leg_radius": 0.0}):
         with pytest.raises(ValueError):
             ConfirmationConfig(rule="tracked", **bad)
 
@@ -293,3 +317,4 @@ def test_shipped_tracked_rule_has_the_veto_on():
     assert cfg == TRACKED
     assert cfg.min_footprint_share > 0 and cfg.fov_margin > 0
     assert cfg.min_footprint_rms < cfg.max_footprint_rms
+    assert 0 < cfg.min_leg_radius < cfg.max_leg_radius < 0.074  # below the fitted radius of a cone

@@ -121,7 +121,8 @@ class DeterministicAdapter(PolicyAdapter):
 
     def decide(self, robot_pose, snap: Snapshot):
         d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people, snap.people_confidence,
-                               self._time, footprint=snap.footprint())
+                               self._time, footprint=snap.footprint(),
+                               outline_radius=snap.outline_radius())
         info = {"action": d.action.name, "weighted": [float(v) for v in d.weighted],
                 "utilities": [float(v) for v in d.max_utilities], "target_cluster": d.target_cluster,
                 "fallback": d.fallback}
@@ -243,7 +244,8 @@ class RunScorer:
         people = np.asarray(rec["people"], dtype=float).reshape(-1, 2)
         conf = np.asarray(rec["conf"], dtype=float).reshape(-1)
         robot = np.asarray(rec["robot"], dtype=float)
-        ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]), rec.get("footprint"))
+        ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]), rec.get("footprint"),
+                                 rec.get("outline_radius"))
         people, conf = people[ok], conf[ok]
         truth = np.asarray(rec["truth"], dtype=float).reshape(-1, 2)
         ids = rec["truth_ids"]
@@ -298,6 +300,7 @@ def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapsh
             "people": r3(snap.people), "conf": r3(snap.people_confidence),
             "support": [int(v) for v in snap.people_support], "n_scans": int(snap.n_scans),
             "footprint": [footprint_json(v) for v in snap.footprint()],
+            "outline_radius": [footprint_json(v) for v in snap.outline_radius()],
             "truth": r3(truth_xy), "truth_ids": [int(v) for v in truth_ids]}
 
 

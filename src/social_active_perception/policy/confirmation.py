@@ -27,8 +27,11 @@ the first snapshot at which all of these hold:
 * footprint veto (beyond the thesis; see below to switch it off): of the views of the track with a measured outline
   (:mod:`~social_active_perception.perception.footprint`: the circle-fit RMS of the window's
   median scan; ``inf`` on a wall or a desk side), at least ``min_footprint_share`` look like two
-  legs: RMS in [``min_footprint_rms``, ``max_footprint_rms``]. A cone, bin or pole stays one clean
-  circle (below the band), a box corner is above it. Views without a measurement (far, partly
+  legs: RMS in [``min_footprint_rms``, ``max_footprint_rms``], or one leg: a round outline (RMS below
+  the band) whose fitted circle has a leg's radius, [``min_leg_radius``, ``max_leg_radius``] (the
+  other leg is hidden behind it: seen side-on, or half hidden by another person; ``max_leg_radius``
+  0 switches this off). A cone, bin or pole stays one clean circle of another size (below the
+  band; cones and bins larger, poles smaller than a leg), a box corner is above it. Views without a measurement (far, partly
   hidden, cut by the edge of the field of view, a walking person) do not count,
   but a track needs at least ``min_footprint_views`` measured views - unless its detections
   spread over more than ``moving_spread`` metres: a walking person's motion is its evidence.
@@ -74,6 +77,8 @@ class ConfirmationConfig:
     moving_spread: float = 0.5
     min_footprint_rms: float = 0.03
     max_footprint_rms: float = 0.045
+    min_leg_radius: float = 0.04
+    max_leg_radius: float = 0.06
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -85,9 +90,11 @@ class ConfirmationConfig:
         if self.min_footprint_views < 0:
             raise ValueError("min_footprint_views must be >= 0")
         for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range", "min_footprint_rms",
-                     "max_footprint_rms", "moving_spread", "fov_margin"):
+                     "max_footprint_rms", "moving_spread", "fov_margin", "min_leg_radius", "max_leg_radius"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
+        if self.max_leg_radius > 0 and not self.min_leg_radius < self.max_leg_radius:
+            raise ValueError("min_leg_radius must be < max_leg_radius (or max_leg_radius 0: off)")
         for name in ("min_median_confidence", "min_hit_ratio", "min_footprint_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError("%s must be in [0, 1]" % name)
@@ -133,6 +140,7 @@ class Track:
     confidences: List[float] = field(default_factory=list)
     robot_xy: List[np.ndarray] = field(default_factory=list)
     footprints: List[float] = field(default_factory=list)  # measured outline RMS (m) of its detections
+    outline_radii: List[float] = field(default_factory=list)  # fitted radius (m) of those outlines, nan = unknown
     detection_xy: List[np.ndarray] = field(default_factory=list)  # map positions of its detections
     in_view: int = 0  # windows in which it was detected or inside the field of view
     confirmed_at: Optional[int] = None  # snapshot index of the confirmation
@@ -158,12 +166,19 @@ class Track:
             return 0.0
         return float(np.hypot(*np.ptp(np.asarray(self.detection_xy), axis=0)))
 
-    def footprint_share(self, low: float, high: float) -> float:
-        """Share of its measured outlines with an RMS in [low, high] m (two legs); nan when none was measured."""
+    def footprint_share(self, low: float, high: float, leg_low: float = 0.0, leg_high: float = 0.0) -> float:
+        """Share of its measured outlines that look like a person (nan when none was measured): two legs,
+        RMS in [low, high] m, or (``leg_high`` > 0) one round leg, RMS < low with a fitted radius in
+        [leg_low, leg_high] m."""
         if not self.footprints:
             return float("nan")
         v = np.asarray(self.footprints)
-        return float(np.mean((v >= low) & (v <= high)))
+        person = (v >= low) & (v <= high)
+        if leg_high > 0:
+            r = np.asarray(self.outline_radii, dtype=float)
+            with np.errstate(invalid="ignore"):
+                person |= (v < low) & (r >= leg_low) & (r <= leg_high)
+        return float(np.mean(person))
 
 
 def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.ndarray:
@@ -180,9 +195,10 @@ def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.
 class PersonTracker:
     """Applies a :class:`ConfirmationConfig` to successive perception snapshots.
 
-    ``update(robot_pose, people, confidence, time, footprint=None)`` -> (P,) bool: which of this
-    snapshot's people belong to a confirmed person (with ``rule: any`` every one of them).
-    ``footprint`` (P,) is each person's outline RMS in m (nan: not measured).
+    ``update(robot_pose, people, confidence, time, footprint=None, outline_radius=None)`` -> (P,)
+    bool: which of this snapshot's people belong to a confirmed person (with ``rule: any`` every one
+    of them). ``footprint`` (P,) is each person's outline RMS in m (nan: not measured) and
+    ``outline_radius`` (P,) the radius of that outline's fitted circle (nan / None: unknown).
     """
 
     def __init__(self, config: Optional[ConfirmationConfig] = None) -> None:
@@ -210,9 +226,10 @@ class PersonTracker:
             return True
         if len(t.footprints) < c.min_footprint_views:
             return False
-        return not t.footprints or t.footprint_share(c.min_footprint_rms, c.max_footprint_rms) >= c.min_footprint_share
+        return not t.footprints or t.footprint_share(c.min_footprint_rms, c.max_footprint_rms, c.min_leg_radius,
+                                                     c.max_leg_radius) >= c.min_footprint_share
 
-    def update(self, robot_pose, people, confidence, time: float, footprint=None) -> np.ndarray:
+    def update(self, robot_pose, people, confidence, time: float, footprint=None, outline_radius=None) -> np.ndarray:
         cfg = self.config
         robot = np.asarray(robot_pose, dtype=float).reshape(3)
         xy = as_points(people)
@@ -220,6 +237,7 @@ class PersonTracker:
         if len(conf) != len(xy):
             raise ValueError("%d people but %d confidences" % (len(xy), len(conf)))
         shape = footprints_from_json(footprint, len(xy))
+        radius = footprints_from_json(outline_radius, len(xy))
         k = self.n_snapshots
         self.n_snapshots += 1
         central = np.ones(len(xy), dtype=bool)
@@ -256,6 +274,7 @@ class PersonTracker:
             t.detection_xy.append(xy[i].copy())
             if not np.isnan(shape[i]):
                 t.footprints.append(float(shape[i]))
+                t.outline_radii.append(float(radius[i]))
         for j in set(assigned[central].tolist()):  # confirmed only when seen away from the edge of the view
             t = self.tracks[j]
             if t.confirmed_at is None and (cfg.rule == "any" or self._is_confirmed(t)):

@@ -244,7 +244,8 @@ class PolicyNode:
             if robot is None:
                 continue
             decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people, snap.people_confidence,
-                                          rospy.get_time() - t0, footprint=snap.footprint())
+                                          rospy.get_time() - t0, footprint=snap.footprint(),
+                                          outline_radius=snap.outline_radius())
             if self.learned is not None:
                 goal, _ = self.learned.decide(robot, snap)
                 decision = replace(decision, goal=goal, target_kind=None, target_cluster=None, target_centroid=None,
@@ -314,7 +315,8 @@ class PolicyNode:
                                       "undefined": snap.undefined.round(3).tolist(),
                                       "people": snap.people.round(3).tolist(),
                                       "confidences": snap.people_confidence.round(3).tolist(),
-                                      "footprint": [footprint_json(v) for v in snap.footprint()]}}
+                                      "footprint": [footprint_json(v) for v in snap.footprint()],
+                                      "outline_radius": [footprint_json(v) for v in snap.outline_radius()]}}
             self.log.write(record)
 
     def publish_clusters(self, d) -> None:
