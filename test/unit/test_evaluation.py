@@ -271,3 +271,26 @@ def test_airport_goal_needs_the_paired_interval_above_zero():
     discover = checks["airport: fraction of people found higher than every baseline (any rule, deterministic DISCOVER)"]
     assert danger[1] is True and "paired difference +0.100" in danger[0]
     assert discover[1] is False and "not distinguishable" in discover[0]  # higher mean, interval [-0.53, +0.63]
+
+
+def test_all_found_goal_pools_the_runs_of_each_scenario():
+    def cfg(fraction, runs=10):
+        row = {"n_true_people": 1, "runs": runs, "all_found_fraction": fraction}
+        return {"tracked": row, "any": row}
+
+    summary = {"configs": {
+        "lab_tracked/lab_queue/DANGER/deterministic": cfg(0.9),
+        "lab_tracked/lab_occlusion_target/DANGER/deterministic": cfg(1.0),
+        "lab_tracked/lab_queue/DISCOVER/deterministic": cfg(0.8),
+        "lab_tracked/lab_occlusion_target/DISCOVER/deterministic": cfg(1.0),
+    }}
+    checks = {g: (v, ok) for g, v, ok in experiments.goal_checks(summary)}
+    value, ok = checks["lab: all people found in >= 95% of runs, both scenarios "
+                       "(suite `lab_tracked`, tracked rule, deterministic)"]
+    # DANGER (9 + 10) / 20 = 95% meets it, DISCOVER (8 + 10) / 20 = 90% does not
+    assert value == "DANGER 95%, DISCOVER 90% of the runs with people; lowest configuration 80% (lab_queue/DISCOVER)"
+    assert ok is False
+    summary["configs"]["lab_tracked/lab_queue/DISCOVER/deterministic"] = cfg(0.9)
+    checks = {g: ok for g, _, ok in experiments.goal_checks(summary)}
+    assert checks["lab: all people found in >= 95% of runs, both scenarios "
+                  "(suite `lab_tracked`, tracked rule, deterministic)"] is True

@@ -441,12 +441,21 @@ def goal_checks(summary: Dict[str, Any]) -> List[Tuple[str, str, Optional[bool]]
         for policy in policies:
             lab = {k: v[rule] for k, v in confs.items() if k.startswith(suite + "/") and k.split("/")[3] == policy}
             tag = "suite `%s`, %s rule, %s" % (suite, rule, policy)
-            af = [(k, v["all_found_fraction"]) for k, v in lab.items() if v["n_true_people"] > 0]
+            af = [(k, v["all_found_fraction"], v["runs"]) for k, v in lab.items() if v["n_true_people"] > 0]
             if af:
+                # the wording: the share of the runs (of the configurations with people), per scenario;
+                # the lowest single configuration is reported beside it
+                pooled = {}
+                for sc in SCENARIOS:
+                    rows = [(f, n) for k, f, n in af if k.split("/")[2] == sc]
+                    if rows:
+                        pooled[sc] = sum(f * n for f, n in rows) / float(sum(n for _, n in rows))
                 worst = min(af, key=lambda kv: kv[1])
                 out.append(("lab: all people found in >= 95%% of runs, both scenarios (%s)" % tag,
-                            "lowest %.0f%% (%s)" % (100 * worst[1], "/".join(worst[0].split("/")[1:3])),
-                            worst[1] >= 0.95))
+                            "%s of the runs with people; lowest configuration %.0f%% (%s)" % (
+                                ", ".join("%s %.0f%%" % (sc, 100 * f) for sc, f in pooled.items()),
+                                100 * worst[1], "/".join(worst[0].split("/")[1:3])),
+                            all(f >= 0.95 for f in pooled.values())))
             for w in ("lab_only_obstacles", "lab_occlusion_object"):
                 keys = ["%s/%s/%s/%s" % (suite, w, sc, policy) for sc in SCENARIOS]
                 keys = [k for k in keys if k in lab]
@@ -521,15 +530,19 @@ def footprint_description(c: Dict[str, Any]) -> str:
         text += (" The detection that completes these is >= %.2f rad inside the edge of the field of view."
                  % c["fov_margin"])
     if c.get("min_footprint_share", 0) > 0 or c.get("min_footprint_views", 0) > 0:
+        leg = ""
+        if c.get("max_leg_radius", 0) > 0:
+            leg = (" or one leg with the other hidden (a round outline whose fitted circle has a radius of %.3f-%.3f m)"
+                   % (c["min_leg_radius"], c["max_leg_radius"]))
         text += (" Footprint veto (perception/footprint.py): of the track's views with a measured outline (circle-fit "
-                 "RMS in the window's median scan), >= %.0f%% look like two legs (RMS %.3f-%.3f m), unless the track "
+                 "RMS in the window's median scan), >= %.0f%% look like two legs (RMS %.3f-%.3f m)%s, unless the track "
                  "moved > %.2f m." % (100 * c["min_footprint_share"], c["min_footprint_rms"], c["max_footprint_rms"],
-                                      c["moving_spread"]))
+                                      leg, c["moving_spread"]))
         if c.get("min_footprint_views", 0) > 0:
             text += " A still track needs >= %d measured views." % c["min_footprint_views"]
-        text += (" (The veto's thresholds and the margin were chosen on scratch lab runs of seeds 0-5 and 10-15; "
-                 "`--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 fov_margin=0` "
-                 "switches both off.)")
+        text += (" (The veto's thresholds, the leg radius band and the margin were chosen on scratch lab runs of "
+                 "seeds 0-5 and 10-15; `--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 "
+                 "fov_margin=0` switches the veto and the margin off, `--confirm max_leg_radius=0` the leg band.)")
     return text
 
 
