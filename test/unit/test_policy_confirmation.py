@@ -318,3 +318,28 @@ def test_shipped_tracked_rule_has_the_veto_on():
     assert cfg.min_footprint_share > 0 and cfg.fov_margin > 0
     assert cfg.min_footprint_rms < cfg.max_footprint_rms
     assert 0 < cfg.min_leg_radius < cfg.max_leg_radius < 0.074  # below the fitted radius of a cone
+
+
+def test_people_first_does_not_go_round_a_person_who_fills_the_corridor():
+    from social_active_perception.navigation.grid import OccupancyGrid
+
+    # a 2 m wide corridor along x; the person stands in its middle, 3 m ahead of the robot
+    data = np.zeros((40, 200), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    grid = OccupancyGrid(data, 0.05, (-1.0, -1.0))
+    likely, undefined = _scene()
+    robot = np.array([0.0, 0.0, 0.0])
+    goals = {}
+    for clearance in (1.2, 0.0):
+        p = DeterministicPolicy("DANGER", replace(PRESETS["social_confirm"], people_pass_clearance=clearance))
+        p.set_map(grid)
+        d = p.decide(robot, likely, undefined, PERSON, [0.8], 0.0)
+        assert d.target_kind == "PERSON"
+        goals[clearance] = d.goal
+    # without the clearance, the 45 deg view change sends it past the person to the far side, where the
+    # path follower would stop in front of them; with it, the next viewpoint is on the robot's side
+    assert goals[0.0][0] > PERSON[0, 0]
+    assert goals[1.2][0] < PERSON[0, 0] - PRESETS["social_confirm"].people_approach_distance + 1e-6
+    assert float(np.hypot(*(goals[1.2][:2] - robot[:2]))) >= TRACKED.min_baseline
+    with pytest.raises(ValueError):
+        replace(PRESETS["social_confirm"], people_pass_clearance=-1.0)

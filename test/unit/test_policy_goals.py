@@ -207,3 +207,27 @@ def test_feasible_goals_property(seed, n_boxes, n_people):
         start = (int(rr[0]), int(rc[0]))
         if not nav.blocked[start]:
             assert _bfs_reachable(nav.blocked, start)[rows[0], cols[0]]
+
+
+def _corridor(length=8.0, width=2.0, res=0.05):
+    """A free corridor [0, length] x [0, width] m with walls along its border (map frame)."""
+    rows, cols = int(round(width / res)), int(round(length / res))
+    data = np.zeros((rows, cols), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return NavigableMap(OccupancyGrid(data, res, (0.0, 0.0)))
+
+
+def test_reachable_avoiding_blocks_the_way_past_a_person_in_a_corridor():
+    nav = _corridor()
+    robot, person = np.array([1.0, 1.0]), np.array([[4.0, 1.0]])
+    far_side = np.array([[7.0, 1.0], [2.5, 1.0]])
+    assert nav.reachable(robot, far_side).tolist() == [True, True]
+    # a 1.2 m personal space fills the 2 m corridor (free width 0.3-1.7 m after the 0.275 m inflation)
+    assert nav.reachable_avoiding(robot, far_side, person, 1.2).tolist() == [False, True]
+    # a 0.5 m disc leaves a way past along the walls
+    assert nav.reachable_avoiding(robot, far_side, person, 0.5).tolist() == [True, True]
+    # the disc around the robot's own position is ignored: it can always leave it
+    assert nav.reachable_avoiding(robot, far_side[1:], np.array([[1.3, 1.0]]), 1.2).tolist() == [True]
+    assert nav.reachable_avoiding(robot, np.zeros((0, 2)), person, 1.2).shape == (0,)
+    # a disc partly off the map is clipped, not an error
+    assert nav.reachable_avoiding(robot, far_side, np.array([[-0.5, 1.0], [9.0, 1.0]]), 1.2).tolist() == [True, True]

@@ -166,3 +166,39 @@ class NavigableMap:
             return out
         out[ok] = self.components[rows[ok], cols[ok]] == comp
         return out
+
+    def reachable_avoiding(self, robot_xy, xy, avoid_xy, radius: float) -> np.ndarray:
+        """Like :meth:`reachable`, but the free space within ``radius`` m of every point of ``avoid_xy``
+        (P, 2) (people's personal space) is blocked too: a point only reachable by passing
+        someone that closely is False. The discs around the robot's own position are left free
+        (it may stand inside one and still move away)."""
+        pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+        avoid = np.asarray(avoid_xy, dtype=float).reshape(-1, 2)
+        robot = np.asarray(robot_xy, dtype=float).reshape(2)
+        start = self.nearest_free_cell(robot)
+        out = np.zeros(len(pts), dtype=bool)
+        if start is None or not len(pts):
+            return out
+        avoid = avoid[np.hypot(avoid[:, 0] - robot[0], avoid[:, 1] - robot[1]) > radius]
+        blocked = self.blocked.copy()
+        res = self.grid.resolution
+        h, w = blocked.shape
+        for p in avoid:  # each disc only touches its bounding box of cells
+            r0, c0 = self.grid.world_to_cell(p - radius)
+            r1, c1 = self.grid.world_to_cell(p + radius)
+            rs = np.arange(max(int(r0[0]), 0), min(int(r1[0]) + 1, h))
+            cs = np.arange(max(int(c0[0]), 0), min(int(c1[0]) + 1, w))
+            if not len(rs) or not len(cs):
+                continue
+            rr, cc = np.meshgrid(rs, cs, indexing="ij")
+            centre = self.grid.cell_to_world(rr, cc)
+            inside = np.hypot(centre[:, 0] - p[0], centre[:, 1] - p[1]) <= radius + 0.5 * res
+            blocked[rr.reshape(-1)[inside], cc.reshape(-1)[inside]] = True
+        if blocked[start]:
+            return out
+        structure = ndimage.generate_binary_structure(2, 1 if self.connectivity == 4 else 2)
+        labels, _ = ndimage.label(~blocked, structure=structure)
+        rows, cols = self.grid.world_to_cell(pts)
+        ok = self.grid.in_bounds(rows, cols)
+        out[ok] = labels[rows[ok], cols[ok]] == labels[start]
+        return out

@@ -59,6 +59,7 @@ class PolicyConfig:
     people_first_attempts: int = 2
     people_first_min_confidence: float = 0.7
     people_view_change: float = 0.785398163397
+    people_pass_clearance: float = 1.2
     people_first_mode: str = "single"
     view_step: float = 1.0
     view_range: float = 6.0
@@ -83,7 +84,7 @@ class PolicyConfig:
                 raise ValueError("%s must be > 0" % name)
         for name in ("min_group_distance", "association_radius", "match_radius", "approach_distance",
                      "scan_distance", "personal_space_radius", "robot_radius", "ring_step",
-                     "people_approach_distance", "people_view_change"):
+                     "people_approach_distance", "people_view_change", "people_pass_clearance"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
         if self.people_first_mode not in ("single", "view"):

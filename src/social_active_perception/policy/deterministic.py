@@ -369,10 +369,12 @@ class DeterministicPolicy:
     def _new_viewpoint_goal(self, robot: np.ndarray, target: np.ndarray, others: np.ndarray) -> Optional[np.ndarray]:
         """A feasible pose on the rings around ``target`` (facing it) that sees it from a new viewpoint.
 
-        Candidates at least the rule's ``min_baseline`` from the robot; among them the nearest
-        to the robot whose bearing from the target differs from the robot's by at least
-        ``people_view_change`` rad (an occluder on the current line of sight is not in the way
-        from there), else the nearest feasible one.
+        Candidates at least the rule's ``min_baseline`` from the robot, and, when some are, reachable
+        without passing a detected person (the target too) closer than ``people_pass_clearance``
+        (on a map; the way round a person in a corridor goes through their personal space, and
+        the path follower stops in front of them); among them the nearest to the robot whose
+        bearing from the target differs from the robot's by at least ``people_view_change`` rad
+        (an occluder on the current line of sight is not in the way from there), else the nearest.
         """
         cfg = self.config
         radii = cfg.people_approach_distance + cfg.ring_step * np.arange(max(cfg.n_rings, 1))
@@ -382,6 +384,12 @@ class DeterministicPolicy:
         ok &= dist >= self.confirmation.min_baseline
         if not ok.any():
             return None
+        if cfg.people_pass_clearance > 0 and self.nav is not None:
+            # prefer poses the robot reaches without passing anyone (the target too) closer than the clearance
+            social = ok & self.nav.reachable_avoiding(robot[:2], cand[:, :2], np.vstack([others, target[None, :]]),
+                                                      cfg.people_pass_clearance)
+            if social.any():
+                ok = social
         now = np.arctan2(robot[1] - target[1], robot[0] - target[0])
         bearing = np.arctan2(cand[:, 1] - target[1], cand[:, 0] - target[0])
         change = np.abs(goals_mod.wrap_angle(bearing - now))
