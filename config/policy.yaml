@@ -104,7 +104,7 @@ people_approach_distance: 1.5       # m, goal ring around the person (>= persona
 people_first_attempts: 2            # approaches per person before it is left to the thesis choice
 people_first_min_confidence: 0.7    # only detections this confident now (= confirmation median) are approached
 people_view_change: 0.785398163397  # rad (45 deg): preferred change of viewing direction for the approach
-people_pass_clearance: 1.2          # m, the approach's goal must be reachable without passing a detected person this close (0: off)
+people_pass_clearance: 0.0          # m, >0: the approach's goal must be reachable without passing a detected person this close (off: measured worse)
 people_first_mode: single           # single: approach one person; view: hop view_step to see most of them again
 view_step: 1.0                      # m, hop length of people_first_mode view (>= the tracked rule's 0.5 m baseline)
 view_range: 6.0                     # m, people farther than this from a candidate pose do not count as seen

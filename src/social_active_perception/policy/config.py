@@ -59,7 +59,7 @@ class PolicyConfig:
     people_first_attempts: int = 2
     people_first_min_confidence: float = 0.7
     people_view_change: float = 0.785398163397
-    people_pass_clearance: float = 1.2
+    people_pass_clearance: float = 0.0
     people_first_mode: str = "single"
     view_step: float = 1.0
     view_range: float = 6.0
