@@ -682,8 +682,9 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
               "viewpoints; the *by the obstacle* lines say where they are (the thesis, 6.4.1, also names the cones "
               "as its frequent false positive). The footprint veto (when on, see above) removes the round ones: "
               "one scan of a cone and of a person seen from the side look alike, but the median of a still "
-              "window's scans shows whether the outline is one circle or two legs. Its price is recall: a "
-              "person seen only side-on or half hidden is not confirmed.",
+              "window's scans shows whether the outline is two legs, one leg's circle (the other hidden) or "
+              "a circle of a cone's, bin's or pole's size. Its price is recall: a person whose two legs merge "
+              "into one bulge in every view, or who is never seen without occlusion, is not confirmed.",
               "- Airport: with the thesis rule, hundreds of false detections among 95 people make chance matches "
               "likely, so its fraction flatters every policy; the tracked rule needs a person to be re-detected "
               "near the same place from two robot positions, so a walking person counts only when two windows "
