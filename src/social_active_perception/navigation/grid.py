@@ -114,9 +114,7 @@ class NavigableMap:
             raise ValueError("connectivity must be 4 or 8, got %r" % (self.connectivity,))
         occ = self.grid.occupied_mask(unknown_is_occupied=self.unknown_is_occupied)
         self.blocked = inflate(occ, self.robot_radius, self.grid.resolution)
-        structure = ndimage.generate_binary_structure(2, 1 if self.connectivity == 4 else 2)
-        # Flood fill of every free region at once: label 0 = blocked, 1..K = connected free regions.
-        self.components, _ = ndimage.label(~self.blocked, structure=structure)
+        self.components = self._label_free(self.blocked)
         if self.blocked.all():
             self._nearest_free = np.zeros((2,) + self.blocked.shape, dtype=np.int64) - 1
         else:
@@ -158,13 +156,21 @@ class NavigableMap:
 
     def reachable(self, robot_xy, xy) -> np.ndarray:
         """True where the point is free and connected to the robot through free (inflated) space."""
-        comp = self.robot_component(robot_xy)
+        return self._in_region(self.components, self.robot_component(robot_xy), xy)
+
+    def _label_free(self, blocked: np.ndarray) -> np.ndarray:
+        """Flood fill of every free region at once: label 0 = blocked, 1..K = connected free regions."""
+        structure = ndimage.generate_binary_structure(2, 1 if self.connectivity == 4 else 2)
+        return ndimage.label(~blocked, structure=structure)[0]
+
+    def _in_region(self, labels: np.ndarray, region: int, xy) -> np.ndarray:
+        """(N,) True where the points lie in the map inside free region ``region`` of ``labels`` (0: none)."""
         rows, cols = self.grid.world_to_cell(xy)
         ok = self.grid.in_bounds(rows, cols)
         out = np.zeros(rows.shape, dtype=bool)
-        if comp == 0:
+        if region == 0:
             return out
-        out[ok] = self.components[rows[ok], cols[ok]] == comp
+        out[ok] = labels[rows[ok], cols[ok]] == region
         return out
 
     def reachable_avoiding(self, robot_xy, xy, avoid_xy, radius: float) -> np.ndarray:
@@ -196,9 +202,5 @@ class NavigableMap:
             blocked[rr.reshape(-1)[inside], cc.reshape(-1)[inside]] = True
         if blocked[start]:
             return out
-        structure = ndimage.generate_binary_structure(2, 1 if self.connectivity == 4 else 2)
-        labels, _ = ndimage.label(~blocked, structure=structure)
-        rows, cols = self.grid.world_to_cell(pts)
-        ok = self.grid.in_bounds(rows, cols)
-        out[ok] = labels[rows[ok], cols[ok]] == labels[start]
-        return out
+        labels = self._label_free(blocked)
+        return self._in_region(labels, int(labels[start]), pts)
