@@ -16,12 +16,17 @@ odom_fallback: true             # pose = last map->odom (+) newest odom when map
 
 planner:
   algorithm: astar              # astar (8-connected, octile heuristic) | dijkstra (same cost, no heuristic)
-  robot_radius: 0.275           # m, inflation (TIAGo base footprint radius)
+  robot_radius: 0.35            # m, inflation: TIAGo base 0.275 + 0.075 path-tracking margin (the obstacle stop sweeps 0.295)
   cost_weight: 1.0              # cost gradient near obstacles: c = 1 + w (1 - (d - r) / cost_distance)^2; 0 = off
   cost_distance: 0.5            # m beyond the inflation where the gradient fades to 0
   unknown_is_occupied: true     # -1 cells are obstacles
   prune: true                   # line-of-sight pruning of the cell path
   prune_margin: 0.1             # m of clearance beyond robot_radius a shortcut must keep
+  replan_after: 1.0             # s blocked before replanning round the scan's obstacles off the map (0 = never)
+  max_replans: 2                # replans per goal
+  scan_obstacle_range: 3.0      # m, scan points this close to the robot are considered ...
+  scan_obstacle_off_map: 0.2    # m, ... when farther than this from every map obstacle (people, unmapped objects)
+  scan_obstacle_radius: 0.45    # m, such a point blocks a disc of this radius in the replan
 
 controller:
   max_vel_x: 0.5                # m/s cruise (hard limit below: 1.0)
@@ -36,11 +41,12 @@ controller:
   xy_tolerance: 0.1             # m, goal position tolerance
   yaw_tolerance: 0.1            # rad, goal yaw tolerance
   approach_fraction: 0.5        # start the final rotation within xy_tolerance * this
-  footprint_radius: 0.275       # m, front of the robot = footprint_radius ahead of base_footprint
-  stop_distance: 0.15           # m, stopping box = front of the footprint + this (x), footprint + side_margin (y)
+  footprint_radius: 0.275       # m, TIAGo base radius: the obstacle stop sweeps a disc of footprint_radius + side_margin
+  stop_distance: 0.15           # m, the robot does not advance with less free travel than this before its disc touches a scan point
   obstacle_min_points: 2        # scan points needed in the box to count as an obstacle (one noisy return is not)
-  side_margin: 0.02             # m (half width of the swept corridor = footprint_radius + this)
-  blocked_timeout: 5.0          # s blocked by an obstacle in the stopping box -> ABORTED
+  side_margin: 0.02             # m, the swept disc's radius = footprint_radius + this
+  blocked_timeout: 5.0          # s blocked (free travel < stop_distance) -> ABORTED
+  scan_median_window: 5         # beams (odd, 1 = off): running median of the ranges the obstacle stop sees (drops noise outliers)
   stuck_timeout: 10.0           # s without moving stuck_distance or turning stuck_angle -> ABORTED
   stuck_distance: 0.05          # m
   stuck_angle: 0.1              # rad

@@ -87,7 +87,8 @@ scan_mode: circle           # circle: exactly scan_distance away; box: uniform i
 # (DeterministicPolicy.set_map); without one only the personal space is checked.
 personal_space_radius: 1.2          # Hall personal space
 personal_space_includes_group: true # the chosen group's points count as people too
-robot_radius: 0.275                 # TIAGo base
+robot_radius: 0.35                  # m, inflation for reachable goals = the planner's (config/navigation.yaml)
+goal_clearance: 0.45                # m from the goal to the nearest map obstacle (>= robot_radius + the nav stop_distance 0.15; 0 = only the inflation)
 unknown_is_occupied: true           # unknown map cells (-1) are not goal candidates
 n_angles: 36                        # candidates per ring (every 10 degrees)
 ring_step: 0.5                      # rings at approach_distance + k * ring_step ...

@@ -4,7 +4,8 @@
 Runs in order on one robot: a goal behind the wall SUCCEEDS within tolerance and its plan avoids
 the wall; goals inside an obstacle / off the map / in an unknown frame are ABORTED; a goal in the
 odom frame is transformed; a cancel PREEMPTS and stops the robot; a new goal preempts the old
-one; a scan-only obstacle on the path stops the robot and aborts after the blocked timeout;
+one; a scan-only obstacle on the path is replanned round (the new plan is published) and the goal
+reached; one at the goal stops the robot, which aborts after the blocked timeout;
 MoveBaseClient returns TIMEOUT for a goal that cannot finish in time (and cancels it).
 """
 from __future__ import annotations
@@ -171,18 +172,45 @@ class TestNavServer(unittest.TestCase):
         self.assertTrue(second.wait_for_result(rospy.Duration(90.0)))
         self.assertEqual(second.get_state(), GoalStatus.SUCCEEDED, second.get_goal_status_text())
 
-    def test_7_obstacle_on_the_path_stops_the_robot_and_aborts(self):
+    def _min_distance_to(self, t0, x, y):
+        poses = [pose2d_from_pose(m.pose.pose) for m in self.truth.since(t0)]
+        return min(math.hypot(p[0] - x, p[1] - y) for p in poses)
+
+    def test_7_obstacle_on_the_path_is_replanned_round(self):
         p0 = self.pose()  # (6, 5) from the previous test
         disc = Pose()
-        disc.position.x, disc.position.y, disc.position.z = 4.0, 5.0, 0.2  # scan-only, on the way back
+        disc.position.x, disc.position.y, disc.position.z = 4.0, 5.0, 0.1  # scan-only, on the way back
         self.obstacles.publish(PoseArray(poses=[disc]))
         try:
+            t0 = time.time()
             outcome = self.client.go_to(2.0, 5.0, math.pi)
+            self.assertEqual(outcome, SUCCEEDED, self.client.last_text)
+            p = self.pose()
+            self.assertLess(math.hypot(p[0] - 2.0, p[1] - 5.0), XY_TOL + 0.02)
+            self.assertLess(p[0], p0[0])
+            plans = self.plan.since(t0)
+            self.assertGreaterEqual(len(plans), 2, "the replan round the obstacle was not published")
+            last = path_from_msg(plans[-1])
+            # the new plan keeps the replan's clearance (0.45 m) from the disc's surface points ...
+            self.assertGreater(np.min(np.hypot(last[:, 0] - 4.0, last[:, 1] - 5.0)) - 0.1, 0.45 - 0.06)
+            # ... and the robot never touched it
+            self.assertGreater(self._min_distance_to(t0, 4.0, 5.0) - 0.1, 0.275 + 0.05)
+            self.assert_stopped(time.time())
+        finally:
+            self.obstacles.publish(PoseArray(poses=[]))
+
+    def test_7b_obstacle_at_the_goal_stops_the_robot_and_aborts(self):
+        disc = Pose()  # scan-only, so close to the goal that the robot cannot stand there
+        disc.position.x, disc.position.y, disc.position.z = 4.6, 5.0, 0.1
+        self.obstacles.publish(PoseArray(poses=[disc]))
+        try:
+            t0 = time.time()
+            outcome = self.client.go_to(4.85, 5.0, 0.0)
             self.assertEqual(outcome, ABORTED)
             self.assertIn("blocked", self.client.last_text)
             p = self.pose()
-            self.assertLess(p[0], p0[0])  # it did move towards the goal first
-            self.assertGreater(math.hypot(p[0] - 4.0, p[1] - 5.0) - 0.2, 0.275 + 0.05)  # no contact
+            self.assertGreater(p[0], 2.1)  # it did move towards the goal first
+            self.assertGreater(self._min_distance_to(t0, 4.6, 5.0) - 0.1, 0.275 + 0.05)  # no contact
             self.assert_stopped(time.time())
         finally:
             self.obstacles.publish(PoseArray(poses=[]))

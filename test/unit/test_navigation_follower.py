@@ -137,38 +137,59 @@ def test_final_in_place_rotation():
 
 def test_obstacle_distance_ahead_analytic():
     pts = np.array([[1.0, 0.0], [0.6, 0.5], [2.0, 0.1], [-0.5, 0.0], [np.nan, 0.0], [0.5, -0.31]])
-    assert obstacle_distance_ahead(pts, 0.33, 0.275) == pytest.approx(0.5 - 0.275)
-    assert obstacle_distance_ahead(pts[:3], 0.3, 0.275) == pytest.approx(1.0 - 0.275)
+    # the disc of radius 0.33 touches (0.5, -0.31) after 0.5 - sqrt(0.33^2 - 0.31^2)
+    assert obstacle_distance_ahead(pts, 0.33) == pytest.approx(0.5 - math.sqrt(0.33 ** 2 - 0.31 ** 2))
+    assert obstacle_distance_ahead(pts[:3], 0.3) == pytest.approx(1.0 - 0.3)  # straight ahead: x - radius
+    assert obstacle_distance_ahead(pts[2:3], 0.3) == pytest.approx(2.0 - math.sqrt(0.3 ** 2 - 0.1 ** 2))
     assert obstacle_distance_ahead(np.empty((0, 2)), 0.3) == math.inf
     assert obstacle_distance_ahead(pts[3:5], 0.3) == math.inf  # behind, NaN
+
+
+def test_a_point_beside_the_robot_does_not_stop_it():
+    # A wall corner the path passes closely: 0.25 m ahead of the centre, 0.29 m to the side.
+    # The disc (0.275 + 0.02) touches it only after 0.196 m, more than the stop distance
+    # (the front of the footprint is already level with it: a stopping box would block here).
+    corner = np.array([[0.25, -0.29], [0.27, -0.29]])
+    free = obstacle_distance_ahead(corner, 0.295, min_points=1)
+    assert free == pytest.approx(0.25 - math.sqrt(0.295 ** 2 - 0.29 ** 2))
+    assert free > FollowerConfig().stop_distance
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], FollowerConfig())
+    cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), corner)
+    assert cmd.status == ACTIVE and cmd.v > 0.0
+    # but the same corner 0.1 m further in (0.19 m to the side) does
+    cmd = f.step([0.0, 0.0, 0.0], 0.05, (0.3, 0.0), corner * [1.0, 0.19 / 0.29])
+    assert cmd.status == BLOCKED and cmd.v == 0.0
 
 
 def test_obstacle_distance_along_an_arc_analytic():
     r = 1.0  # left turn about (0, 1)
     on_arc = np.array([[math.sin(math.pi / 4), 1 - math.cos(math.pi / 4)]])
-    assert obstacle_distance_along_arc(on_arc, 1 / r, 0.3, 0.275) == pytest.approx(math.pi / 4 - 0.275)
+    assert obstacle_distance_along_arc(on_arc, 1 / r, 0.3) == pytest.approx(math.pi / 4 - 0.3)
     # same point mirrored for a right turn
     mirrored = on_arc * [1, -1]
-    assert obstacle_distance_along_arc(mirrored, -1 / r, 0.3, 0.275) == pytest.approx(math.pi / 4 - 0.275)
+    assert obstacle_distance_along_arc(mirrored, -1 / r, 0.3) == pytest.approx(math.pi / 4 - 0.3)
+    # 0.2 m outside the arc (radius 1.2 about the centre): touched sqrt(0.3^2 - 0.2^2) before its projection
+    outside = np.array([[1.2 * math.sin(math.pi / 4), 1 - 1.2 * math.cos(math.pi / 4)]])
+    assert obstacle_distance_along_arc(outside, 1 / r, 0.3) == pytest.approx(math.pi / 4 - math.sqrt(0.05))
     # straight ahead is off a tight left arc (lateral 0.618 m) but on a straight course
     ahead = np.array([[1.0, 0.0]])
-    assert obstacle_distance_along_arc(ahead, 2.0, 0.3, 0.275) == math.inf
-    assert obstacle_distance_along_arc(ahead, 0.0, 0.3, 0.275) == pytest.approx(1.0 - 0.275)
-    assert obstacle_distance_along_arc(mirrored, 1 / r, 0.3, 0.275) == math.inf  # behind a left turn
+    assert obstacle_distance_along_arc(ahead, 2.0, 0.3) == math.inf
+    assert obstacle_distance_along_arc(ahead, 0.0, 0.3) == pytest.approx(1.0 - 0.3)
+    assert obstacle_distance_along_arc(mirrored, 1 / r, 0.3) == math.inf  # behind a left turn
     assert obstacle_distance_along_arc(np.empty((0, 2)), 1.0, 0.3) == math.inf
 
 
 def test_obstacle_stop_triggers_and_releases():
     cfg = FollowerConfig(obstacle_min_points=1)
     f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], cfg)
-    ahead = np.array([[0.275 + 0.1, 0.0]])  # inside the stopping box (front + 0.15 m)
+    ahead = np.array([[0.295 + 0.1, 0.0]])  # 0.1 m free travel for the disc (0.275 + 0.02): < 0.15 m
     cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), ahead)
     assert cmd.status == BLOCKED and cmd.v == 0.0 and cmd.w == 0.0
     assert cmd.obstacle_distance == pytest.approx(0.1)
     beside = np.array([[0.4, 0.5], [0.4, -0.5]])  # outside the corridor (half width 0.325)
     cmd = f.step([0.0, 0.0, 0.0], 0.05, (0.3, 0.0), beside)
     assert cmd.status == ACTIVE and cmd.v > 0.0
-    far = np.array([[0.275 + 0.15 + 0.1, 0.0]])  # 0.1 m of room: v <= sqrt(2 * 0.6 * 1.0 * 0.1)
+    far = np.array([[0.295 + 0.15 + 0.1, 0.0]])  # 0.1 m of room: v <= sqrt(2 * 0.6 * 1.0 * 0.1)
     cmd = f.step([0.0, 0.0, 0.0], 0.1, (0.3, 0.0), far)
     assert cmd.status == ACTIVE and 0.0 < cmd.v <= math.sqrt(0.12) + 1e-12
 
@@ -186,16 +207,16 @@ def test_robot_stops_before_an_obstacle_on_the_path_and_aborts_after_blocked_tim
     cmd, pose, sent = drive(f, [0.0, 0.0, 0.0], t_max=30.0, obstacles_fn=scan)
     assert cmd.status == ABORTED_BLOCKED
     assert_within_limits(sent[:-1])  # braking for the obstacle respected the deceleration limit
-    assert box[0] - pose[0] >= cfg.footprint_radius + 0.05  # stopped with room left (stop box 0.15 m)
+    assert box[0] - pose[0] >= cfg.footprint_radius + 0.05  # stopped with room left (0.15 m of free travel)
 
 
 def test_single_noisy_return_does_not_stop_the_robot():
     pts = np.array([[0.4, 0.0], [1.0, 0.05], [1.1, -0.05]])
-    assert obstacle_distance_ahead(pts, 0.3, 0.275, min_points=1) == pytest.approx(0.4 - 0.275)
-    assert obstacle_distance_ahead(pts, 0.3, 0.275, min_points=2) == pytest.approx(1.0 - 0.275)
-    assert obstacle_distance_ahead(pts[:1], 0.3, 0.275, min_points=2) == math.inf
+    assert obstacle_distance_ahead(pts, 0.3, min_points=1) == pytest.approx(0.4 - 0.3)
+    assert obstacle_distance_ahead(pts, 0.3, min_points=2) == pytest.approx(1.0 - math.sqrt(0.3 ** 2 - 0.05 ** 2))
+    assert obstacle_distance_ahead(pts[:1], 0.3, min_points=2) == math.inf
     f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], FollowerConfig())
-    cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), pts[:1])  # one return inside the stop box
+    cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.3, 0.0), pts[:1])  # one return closer than the stop distance
     assert cmd.status == ACTIVE and cmd.v > 0.0
 
 

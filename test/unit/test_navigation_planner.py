@@ -212,7 +212,7 @@ def test_pruning_on_an_open_map_is_one_segment_and_shorter():
     d, res = room()
     grid = OccupancyGrid(d, res)
     raw = GlobalPlanner(grid, PLAIN).plan((0.5, 0.5), (5.0, 3.0))
-    pruned = GlobalPlanner(grid, PlannerConfig(cost_weight=0.0)).plan((0.5, 0.5), (5.0, 3.0))
+    pruned = GlobalPlanner(grid, PlannerConfig(cost_weight=0.0, robot_radius=0.275)).plan((0.5, 0.5), (5.0, 3.0))
     assert len(pruned.path) == 2
     assert pruned.length == pytest.approx(math.hypot(4.5, 2.5), abs=1e-9)
     assert pruned.length < raw.length

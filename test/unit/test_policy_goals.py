@@ -147,6 +147,29 @@ def test_goal_is_never_behind_the_pillar_and_outside_personal_space():
     assert goal[2] == pytest.approx(np.arctan2(target[1] - goal[1], target[0] - goal[0]))
 
 
+def test_clearance_is_the_distance_to_the_nearest_obstacle_cell():
+    nav = NavigableMap(_room())
+    # cell centres: (2.05, 3.05) is 2.0 m from the left wall's cells (x = 0.05) but 1.8 m from the
+    # pillar's left column (x = 3.85); (3.45, 3.05) 0.4 m from the pillar; (0.55, 0.55) 0.5 m from both walls
+    np.testing.assert_allclose(nav.clearance([[2.05, 3.05], [3.45, 3.05], [0.55, 0.55]]), [1.8, 0.4, 0.5])
+    assert nav.clearance([[-1.0, 0.0]]).tolist() == [0.0]  # off the map
+    empty = NavigableMap(OccupancyGrid(np.zeros((5, 5), dtype=np.int8), 0.1))
+    assert np.isinf(empty.clearance([[0.2, 0.2]])).all()
+
+
+def test_goal_clearance_keeps_goals_away_from_walls():
+    nav = NavigableMap(_room())
+    robot = [2.0, 3.0]
+    near_wall = np.array([[2.0, 0.45, 0.0], [2.0, 0.65, 0.0]])  # 0.4 m / 0.6 m from the bottom wall cells
+    assert feasible_mask(near_wall, robot, nav).tolist() == [True, True]  # outside the 0.275 m inflation
+    assert feasible_mask(near_wall, robot, nav, clearance=0.45).tolist() == [False, True]
+    # a scanning goal with clearance is never within it of an obstacle
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        g = feasible_scanning_goal([1.0, 0.8, 0.0], 0.5, rng, nav, clearance=0.45)
+        assert g is not None and nav.clearance(g[None, :2])[0] >= 0.45
+
+
 def test_no_feasible_goal_gives_none():
     g = _room()
     data = g.data.copy()

@@ -24,11 +24,12 @@ from typing import Any, Callable, Dict, List, Optional
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from social_active_perception.navigation.executor import GoalExecution
 from social_active_perception.navigation.follower import (
     TIAGO_LIMITS,
     FollowerConfig,
-    PathFollower,
     VelocityLimiter,
+    median_ranges,
 )
 from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
 from social_active_perception.perception import leg_classifier as lc
@@ -383,11 +384,11 @@ class EpisodeResult:
 def navigate(sim: Simulator, planner: GlobalPlanner, goal: np.ndarray, follower_cfg: FollowerConfig,
              timeout: float, on_scan: Optional[Callable[[np.ndarray], None]] = None) -> Dict[str, Any]:
     """Drive the simulated robot to ``goal`` [x, y, yaw] (map): plan, follow, obstacle stop, limits."""
-    start = sim.robot_pose
-    plan = planner.plan(start[:2], goal[:2])
+    execution = GoalExecution(planner, goal, follower_cfg, TIAGO_LIMITS)
+    plan = execution.start(sim.robot_pose)
     if not plan.ok:
-        return {"outcome": "ABORTED", "reason": plan.status, "duration": 0.0, "distance": 0.0, "collisions": 0}
-    follower = PathFollower(plan.path, goal, follower_cfg, TIAGO_LIMITS)
+        return {"outcome": "ABORTED", "reason": plan.status, "duration": 0.0, "distance": 0.0, "collisions": 0,
+                "replans": 0}
     limiter = VelocityLimiter(TIAGO_LIMITS)
     lc_cfg = sim.laser.config
     angles = lc_cfg.angles()
@@ -400,12 +401,12 @@ def navigate(sim: Simulator, planner: GlobalPlanner, goal: np.ndarray, follower_
         if sim.time + 1e-9 >= next_scan:
             next_scan += lc_cfg.scan_time
             ranges = sim.scan()
-            pts = ranges_to_points(ranges, angles)
+            pts = ranges_to_points(median_ranges(ranges, int(follower_cfg.scan_median_window)), angles)
             obstacles = pts + np.array([lc_cfg.mount_x, lc_cfg.mount_y])  # laser -> base_footprint (no yaw)
             if on_scan is not None:
                 on_scan(ranges)
         pose = sim.robot_pose  # exact localisation (the default sim config)
-        fc = follower.step(pose, sim.time, cmd, obstacles)
+        fc = execution.step(pose, sim.time, cmd, obstacles)
         if fc.done:
             outcome = "SUCCEEDED" if fc.status == "SUCCEEDED" else "ABORTED"
             reason = fc.status
@@ -416,7 +417,7 @@ def navigate(sim: Simulator, planner: GlobalPlanner, goal: np.ndarray, follower_
         dist += float(np.hypot(*(sim.robot_pose[:2] - before)))
     sim.set_cmd(0.0, 0.0)
     return {"outcome": outcome, "reason": reason, "duration": sim.time - t0, "distance": dist,
-            "collisions": collisions}
+            "collisions": collisions, "replans": execution.replans}
 
 
 def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWindow, duration: float) -> None:

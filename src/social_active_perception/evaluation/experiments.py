@@ -546,6 +546,26 @@ def footprint_description(c: Dict[str, Any]) -> str:
     return text
 
 
+def navigation_description() -> str:
+    """The simulated navigation every run used (code defaults = config/navigation.yaml), as a sentence."""
+    from social_active_perception.navigation.follower import FollowerConfig
+    from social_active_perception.navigation.planner import PlannerConfig
+
+    p, f = PlannerConfig(), FollowerConfig()
+    return (" Navigation (navigation/executor.py, as `nav_server_node`): A* on the map inflated by %.2f m; the obstacle "
+            "stop sweeps a %.3f m disc over the %d-beam median of the scan; after %.1f s blocked, up to %d replans "
+            "with the scan points off the map (people) as %.2f m obstacles; goals >= %.2f m from map obstacles "
+            "(config/policy.yaml `goal_clearance`)."
+            % (p.robot_radius, f.footprint_radius + f.side_margin, int(f.scan_median_window), p.replan_after,
+               p.max_replans, p.scan_obstacle_radius, _policy_goal_clearance()))
+
+
+def _policy_goal_clearance() -> float:
+    from social_active_perception.policy import load_policy_config
+
+    return float(load_policy_config().goal_clearance)
+
+
 def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any], images: List[str],
                      section: str = DEFAULT_SECTION, md_dir: Optional[str] = None) -> str:
     """The Markdown section of a campaign; ``images`` are linked relative to ``md_dir`` (default docs/)."""
@@ -558,7 +578,8 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
              "apart, with median confidence >= %.2f and in >= %.0f%% of the windows it was in the field of view."
              % (command, time.strftime("%Y-%m-%d"), detection_description(opts),
                 opts["classifier"], opts["policy_preset"], opts["conf_thresh"], c["gate"], c["min_snapshots"],
-                c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]) + footprint_description(c),
+                c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]) + footprint_description(c)
+             + navigation_description(),
              ""]
     checks = goal_checks(summary)
     if checks:

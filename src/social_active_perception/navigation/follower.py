@@ -14,13 +14,13 @@ takes. Times are seconds of whatever clock the caller uses (sim time in simulati
   ``xy_tolerance * approach_fraction`` of the goal) -> SUCCEEDED when within the xy and yaw
   tolerances and slow enough to stop within one control period without exceeding the limits.
 * Obstacle stop (:func:`obstacle_distance_along_arc`, :func:`obstacle_distance_ahead`): scan
-  points in ``base_footprint``; the forward speed is capped so that the robot can brake
-  ``stop_distance`` before the nearest point swept by the footprint (half width
-  ``footprint_radius + side_margin``) on the arc it is about to drive (straight: the box ahead).
-  Inside the stopping box (front of the footprint + ``stop_distance``) it does not advance:
-  BLOCKED, turning in place towards the look-ahead point if it is off the heading; blocked for
-  longer than ``blocked_timeout`` -> ABORTED_BLOCKED. In-place rotations are never limited (the
-  footprint is a circle).
+  points in ``base_footprint``; the robot is a disc of ``footprint_radius + side_margin`` and the
+  free distance is how far it can drive on the arc it is about to take (straight: ahead) before
+  the disc touches a point. The forward speed is capped so that it can brake ``stop_distance``
+  before that; with less than ``stop_distance`` free it does not advance: BLOCKED, turning in
+  place towards the look-ahead point if it is off the heading; blocked for longer than
+  ``blocked_timeout`` -> ABORTED_BLOCKED. In-place rotations are never limited (the footprint is
+  a circle).
 * Stuck (moved less than ``stuck_distance`` and turned less than ``stuck_angle`` for
   ``stuck_timeout`` while not blocked) -> ABORTED_STUCK; total time over ``timeout`` (> 0) ->
   ABORTED_TIMEOUT.
@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Optional, Tuple
 
 import numpy as np
+from scipy import ndimage
 
 FOLLOW = "FOLLOW"
 ROTATE = "ROTATE"
@@ -143,6 +144,7 @@ class FollowerConfig:
     obstacle_min_points: float = 2.0  # scan points needed to count as an obstacle (filters noisy single returns)
     side_margin: float = 0.02
     blocked_timeout: float = 5.0
+    scan_median_window: float = 5.0  # beams (odd; 1 = off) of the median filter on the ranges of the obstacle stop
     stuck_timeout: float = 10.0
     stuck_distance: float = 0.05
     stuck_angle: float = 0.1
@@ -160,6 +162,9 @@ class FollowerConfig:
             raise ValueError("approach_fraction and decel_fraction must be in (0, 1]")
         if self.xy_tolerance <= 0 or self.yaw_tolerance <= 0:
             raise ValueError("goal tolerances must be > 0")
+        w = self.scan_median_window
+        if w < 1 or w != int(w) or int(w) % 2 == 0:
+            raise ValueError("controller scan_median_window must be an odd integer >= 1, got %r" % (w,))
 
     @classmethod
     def from_dict(cls, d) -> FollowerConfig:
@@ -170,6 +175,21 @@ class FollowerConfig:
         return cls(**{k: float(v) for k, v in d.items()})
 
 
+def median_ranges(ranges, window: int) -> np.ndarray:
+    """Running median of a scan's ranges over ``window`` neighbouring beams (odd; 1 = a copy).
+
+    What the obstacle stop looks at: range noise makes a wall the path passes at a safe distance
+    return single points well inside it, and the nearest of many noisy returns is always such a
+    point; the median keeps real obstacles (several beams wide) and drops the outliers. Non-finite
+    ranges (no return) count as infinitely far; the ends of the scan repeat the edge beams.
+    """
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    w = int(window)
+    if w <= 1 or len(r) < 2:
+        return r.copy()
+    return ndimage.median_filter(np.where(np.isnan(r), np.inf, r), size=w, mode="nearest")
+
+
 def _kth_smallest(v: np.ndarray, k: int) -> float:
     """The ``k``-th smallest value (1-based), ``inf`` when there are fewer than ``k``."""
     k = max(1, int(k))
@@ -178,36 +198,47 @@ def _kth_smallest(v: np.ndarray, k: int) -> float:
     return float(np.partition(v, k - 1)[k - 1])
 
 
-def obstacle_distance_ahead(points, half_width: float, footprint_radius: float = 0.0, min_points: int = 1) -> float:
-    """Free distance (m) from the front of the footprint to the nearest point in the corridor ahead.
+def _contact_distance(along: np.ndarray, lateral: np.ndarray, radius: float) -> np.ndarray:
+    """Travel (m) of a disc of ``radius`` along its course until it touches points at arc length
+    ``along`` and offset ``lateral`` (|lateral| <= radius) from the course: exact for a straight
+    course, first order for an arc. Negative when the disc already overlaps the point."""
+    return along - np.sqrt(np.maximum(radius * radius - lateral * lateral, 0.0))
 
-    ``points`` (N, 2) in ``base_footprint`` (x forward); the corridor is ``x > 0, |y| <= half_width``.
-    Non-finite points are ignored; ``inf`` when the corridor is empty. May be negative (a point
-    inside the footprint). ``min_points`` > 1 takes the distance of the ``min_points``-th nearest
-    point, so a single noisy return does not stop the robot (a real obstacle returns several).
+
+def obstacle_distance_ahead(points, radius: float, min_points: int = 1) -> float:
+    """Free distance (m) the robot can drive straight ahead before its disc touches a point.
+
+    ``points`` (N, 2) in ``base_footprint`` (x forward); the robot is a disc of ``radius`` (the
+    footprint radius plus a side margin) that sweeps the corridor ``|y| <= radius``. A point at
+    ``(x, y)`` is touched after ``x - sqrt(radius^2 - y^2)``: straight ahead after ``x - radius``,
+    near the corridor's edge almost only when the robot's centre passes it (a box-shaped stopping
+    zone would stop beside every obstacle the path passes closely). Points behind the centre
+    (x < 0) and non-finite points are ignored; ``inf`` when nothing is in the corridor. May be
+    negative (the disc already overlaps a point). ``min_points`` > 1 takes the ``min_points``-th
+    nearest point, so a single noisy return does not stop the robot (a real obstacle returns several).
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if not len(p):
         return math.inf
     x, y = p[:, 0], p[:, 1]
-    m = np.isfinite(x) & np.isfinite(y) & (x > 0.0) & (np.abs(y) <= half_width)
+    m = np.isfinite(x) & np.isfinite(y) & (x >= 0.0) & (np.abs(y) <= radius)
     if not m.any():
         return math.inf
-    return _kth_smallest(x[m], min_points) - footprint_radius
+    return _kth_smallest(_contact_distance(x[m], y[m], radius), min_points)
 
 
-def obstacle_distance_along_arc(points, curvature: float, half_width: float,
-                                footprint_radius: float = 0.0, min_points: int = 1) -> float:
-    """Free arc length (m) from the front of the footprint to the nearest point swept by the robot
-    driving forward on a circle of ``curvature`` (1/m, > 0 = turning left).
+def obstacle_distance_along_arc(points, curvature: float, radius: float, min_points: int = 1) -> float:
+    """Free arc length (m) the robot can drive forward on a circle of ``curvature`` (1/m, > 0 =
+    turning left) before its disc of ``radius`` touches a point.
 
     ``points`` (N, 2) in ``base_footprint``. A point is swept when its distance to the arc is within
-    ``half_width`` and it lies ahead along the arc (up to half a turn). ``curvature`` 0 is the
-    straight corridor of :func:`obstacle_distance_ahead` (the stopping box ahead).
+    ``radius`` and its projection lies ahead along the arc (up to half a turn); it is touched
+    :func:`_contact_distance` before that projection. ``curvature`` 0 is
+    :func:`obstacle_distance_ahead` (the straight corridor).
     """
     k = float(curvature)
     if abs(k) < 1e-3:
-        return obstacle_distance_ahead(points, half_width, footprint_radius, min_points)
+        return obstacle_distance_ahead(points, radius, min_points)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if not len(p):
         return math.inf
@@ -218,10 +249,10 @@ def obstacle_distance_along_arc(points, curvature: float, half_width: float,
     lateral = np.abs(np.hypot(x, y - r) - abs(r))
     # angle travelled along the circle from the robot to the point's projection, in [0, 2 pi)
     ang = np.mod(np.arctan2(x, (r - y) * math.copysign(1.0, r)), 2.0 * math.pi)
-    sel = (lateral <= half_width) & (ang <= math.pi) & (x > -footprint_radius)
+    sel = (lateral <= radius) & (ang <= math.pi)
     if not sel.any():
         return math.inf
-    return _kth_smallest(ang[sel] * abs(r), min_points) - footprint_radius
+    return _kth_smallest(_contact_distance(ang[sel] * abs(r), lateral[sel], radius), min_points)
 
 
 @dataclass(frozen=True)
@@ -260,21 +291,40 @@ class PathFollower:
         p = np.asarray(path, dtype=float).reshape(-1, 2)
         if not np.isfinite(p).all():
             raise ValueError("path has non-finite points")
-        if not len(p) or np.hypot(*(p[-1] - g[:2])) > 1e-9:
-            p = np.vstack([p, g[None, :2]])
-        if len(p) == 1:
-            p = np.vstack([p, p])
         self.goal = g
-        self.path = p
-        seg = np.diff(p, axis=0)
-        self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
-        self._cum = np.concatenate([[0.0], np.cumsum(self._seg_len)])  # arc length at each vertex
-        self._s = 0.0  # progress (arc length of the robot's projection), never decreases
+        self._set_path(p)
         self.phase = FOLLOW
         self._t0: Optional[float] = None
         self._t_last: Optional[float] = None
         self._blocked_since: Optional[float] = None
         self._stuck_ref: Optional[Tuple[float, np.ndarray]] = None
+
+    def _set_path(self, p: np.ndarray) -> None:
+        g = self.goal
+        if not len(p) or np.hypot(*(p[-1] - g[:2])) > 1e-9:
+            p = np.vstack([p, g[None, :2]])
+        if len(p) == 1:
+            p = np.vstack([p, p])
+        self.path = p
+        seg = np.diff(p, axis=0)
+        self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
+        self._cum = np.concatenate([[0.0], np.cumsum(self._seg_len)])  # arc length at each vertex
+        self._s = 0.0  # progress (arc length of the robot's projection), never decreases
+
+    def replace_path(self, path) -> None:
+        """Follow a new path (a replan) to the same goal: progress, phase and the blocked / stuck
+        timers start again, the total ``timeout`` keeps counting from the first step."""
+        p = np.asarray(path, dtype=float).reshape(-1, 2)
+        if not np.isfinite(p).all():
+            raise ValueError("path has non-finite points")
+        self._set_path(p)
+        self.phase = FOLLOW
+        self._blocked_since = None
+        self._stuck_ref = None
+
+    def blocked_for(self, t: float) -> float:
+        """Seconds the robot has been BLOCKED without interruption at time ``t`` (0 when not blocked)."""
+        return 0.0 if self._blocked_since is None else max(0.0, float(t) - self._blocked_since)
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -318,6 +368,7 @@ class PathFollower:
         t = float(t)
         if self._t0 is None:
             self._t0 = t
+        if self._stuck_ref is None:
             self._stuck_ref = (t, pose.copy())
         dt = 0.0 if self._t_last is None else max(0.0, t - self._t_last)
         self._t_last = t
@@ -363,8 +414,7 @@ class PathFollower:
                         math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * to_go))
                 curv = 2.0 * math.sin(alpha) / max(ld, 1e-6)
                 if obstacles is not None:
-                    half = cfg.footprint_radius + cfg.side_margin
-                    free = obstacle_distance_along_arc(obstacles, curv, half, cfg.footprint_radius,
+                    free = obstacle_distance_along_arc(obstacles, curv, cfg.footprint_radius + cfg.side_margin,
                                                        int(cfg.obstacle_min_points))
                     room = free - cfg.stop_distance
                     v = min(v, math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * room) if room > 0 else 0.0)
@@ -379,6 +429,11 @@ class PathFollower:
             status = ACTIVE
             if free - cfg.stop_distance <= 0.0:
                 status = BLOCKED
+                if dist_goal <= cfg.xy_tolerance:
+                    # Already within the goal tolerance: the final rotation is safe, no need to
+                    # creep closer (a last tight arc towards the exact position sweeps a wide area).
+                    self.phase = ROTATE
+                    v, w, status = 0.0, self._rotation(yaw_err), ACTIVE
 
         # Blocked / stuck bookkeeping.
         if status == BLOCKED:

@@ -104,16 +104,19 @@ class NavigableMap:
     grid: OccupancyGrid
     robot_radius: float = 0.275
     unknown_is_occupied: bool = True
-    connectivity: int = 8
+    connectivity: int = 4
     blocked: np.ndarray = field(init=False, repr=False)
     components: np.ndarray = field(init=False, repr=False)
     _nearest_free: np.ndarray = field(init=False, repr=False)
+    _clearance: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.connectivity not in (4, 8):
             raise ValueError("connectivity must be 4 or 8, got %r" % (self.connectivity,))
         occ = self.grid.occupied_mask(unknown_is_occupied=self.unknown_is_occupied)
         self.blocked = inflate(occ, self.robot_radius, self.grid.resolution)
+        self._clearance = (ndimage.distance_transform_edt(~occ) * self.grid.resolution if occ.any()
+                           else np.full(occ.shape, np.inf))
         self.components = self._label_free(self.blocked)
         if self.blocked.all():
             self._nearest_free = np.zeros((2,) + self.blocked.shape, dtype=np.int64) - 1
@@ -128,6 +131,15 @@ class NavigableMap:
         ok = self.grid.in_bounds(rows, cols)
         out = np.zeros(rows.shape, dtype=bool)
         out[ok] = ~self.blocked[rows[ok], cols[ok]]
+        return out
+
+    def clearance(self, xy) -> np.ndarray:
+        """(N,) metres from each point's cell centre to the nearest obstacle cell centre (before
+        inflation); 0 off the map, ``inf`` on a map without obstacles."""
+        rows, cols = self.grid.world_to_cell(xy)
+        ok = self.grid.in_bounds(rows, cols)
+        out = np.zeros(rows.shape, dtype=float)
+        out[ok] = self._clearance[rows[ok], cols[ok]]
         return out
 
     def robot_component(self, robot_xy) -> int:

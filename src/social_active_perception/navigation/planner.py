@@ -33,7 +33,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from scipy import ndimage
 
-from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid
+from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid, inflate
 
 ALGORITHMS = ("astar", "dijkstra")
 SQRT2 = math.sqrt(2.0)
@@ -66,23 +66,36 @@ class PlannerConfig:
     no gradient) and ``cost_distance`` m of the gradient beyond the inflation; ``unknown_is_occupied``
     treats -1 cells as obstacles; ``prune`` line-of-sight pruning of the cell path;
     ``prune_margin`` m of extra clearance a shortcut must keep (beyond the robot radius).
+    Replanning round what the scan shows (:class:`~social_active_perception.navigation.executor.GoalExecution`):
+    after ``replan_after`` s blocked (0 = never), at most ``max_replans`` times per goal, the scan
+    points within ``scan_obstacle_range`` m of the robot and more than ``scan_obstacle_off_map`` m
+    from every map obstacle (people, objects not on the map) become obstacles inflated by
+    ``scan_obstacle_radius`` m (:meth:`GlobalPlanner.plan_around`).
     """
 
     algorithm: str = "astar"
-    robot_radius: float = 0.275
+    robot_radius: float = 0.35
     cost_weight: float = 1.0
     cost_distance: float = 0.5
     unknown_is_occupied: bool = True
     prune: bool = True
     prune_margin: float = 0.1
+    replan_after: float = 1.0
+    max_replans: int = 2
+    scan_obstacle_range: float = 3.0
+    scan_obstacle_radius: float = 0.45
+    scan_obstacle_off_map: float = 0.2
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError("planner algorithm must be one of %s, got %r" % (ALGORITHMS, self.algorithm))
-        for name in ("robot_radius", "cost_weight", "cost_distance", "prune_margin"):
+        for name in ("robot_radius", "cost_weight", "cost_distance", "prune_margin", "replan_after",
+                     "scan_obstacle_range", "scan_obstacle_radius", "scan_obstacle_off_map"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError("planner %s must be finite and >= 0, got %r" % (name, v))
+        if int(self.max_replans) != self.max_replans or self.max_replans < 0:
+            raise ValueError("planner max_replans must be an integer >= 0, got %r" % (self.max_replans,))
 
     @classmethod
     def from_dict(cls, d) -> PlannerConfig:
@@ -316,6 +329,7 @@ class GlobalPlanner:
         self.grid = grid
         self.nav = NavigableMap(grid, cfg.robot_radius, cfg.unknown_is_occupied)
         occupied = grid.occupied_mask(unknown_is_occupied=cfg.unknown_is_occupied)
+        self._occupied = occupied
         self.cost = cell_costs(self.nav.blocked, occupied, grid.resolution, cfg.robot_radius,
                                cfg.cost_weight, cfg.cost_distance)
         if cfg.prune_margin > 0 and occupied.any():
@@ -347,6 +361,53 @@ class GlobalPlanner:
             return GOAL_UNREACHABLE
         return OK
 
+    def off_map(self, points_xy) -> np.ndarray:
+        """The ``map``-frame points (N, 2) that the map does not explain: finite and more than
+        ``scan_obstacle_off_map`` m from every obstacle cell (people, objects not on the map)."""
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        return pts[self.nav.clearance(pts) > self.config.scan_obstacle_off_map]
+
+    def plan_around(self, start_xy, goal_xy, obstacles_xy) -> PlanResult:
+        """Plan on the map plus temporary obstacles: ``obstacles_xy`` (N, 2) ``map``-frame points
+        (e.g. :meth:`off_map` scan points: people, objects not on the map), each blocking a disc
+        of ``scan_obstacle_radius`` m and pushing the path away with the same cost gradient as the
+        map's obstacles. The robot may start inside such a disc (it drives out of it first).
+        Outcomes as :meth:`plan`; a goal inside a temporary disc is ``GOAL_IN_OBSTACLE``, one cut
+        off by them ``NO_PATH``; no points is :meth:`plan`."""
+        cfg, grid = self.config, self.grid
+        pts = np.asarray(obstacles_xy, dtype=float).reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if not len(pts):
+            return self.plan(start_xy, goal_xy)
+        status = self.check_goal(start_xy, goal_xy)
+        if status != OK:
+            return PlanResult(status)
+        rows, cols = grid.world_to_cell(pts)
+        inside = grid.in_bounds(rows, cols)
+        marks = np.zeros(grid.shape, dtype=bool)
+        marks[rows[inside], cols[inside]] = True
+        temp_blocked = inflate(marks, cfg.scan_obstacle_radius, grid.resolution)
+        blocked = self.nav.blocked | temp_blocked
+        goal = self._cell(goal_xy)
+        if blocked[goal]:
+            return PlanResult(GOAL_IN_OBSTACLE)
+        start = self.nav.nearest_free_cell(start_xy)
+        if temp_blocked[start]:
+            # out of the temporary discs the shortest way: the nearest cell free of both
+            _, idx = ndimage.distance_transform_edt(blocked, return_indices=True)
+            start = (int(idx[0][start]), int(idx[1][start]))
+            if blocked[start]:
+                return PlanResult(START_BLOCKED)
+        occupied = self._occupied | marks
+        cost = cell_costs(blocked, occupied, grid.resolution, cfg.robot_radius,
+                          cfg.cost_weight, cfg.cost_distance)
+        found = grid_search(cost, start, goal, grid.resolution, cfg.algorithm)
+        if not found.found:
+            return PlanResult(NO_PATH, expanded=found.expanded)
+        free = self.shortcut_free & ~inflate(marks, cfg.scan_obstacle_radius + cfg.prune_margin, grid.resolution)
+        return self._result(found, free, start_xy, start, goal_xy)
+
     def plan(self, start_xy, goal_xy) -> PlanResult:
         """Path from the robot position to the goal. The robot may stand inside the inflation (close
         to a wall): the search then starts from the nearest free cell."""
@@ -358,7 +419,12 @@ class GlobalPlanner:
         found = grid_search(self.cost, start, goal, self.grid.resolution, self.config.algorithm)
         if not found.found:
             return PlanResult(NO_PATH, expanded=found.expanded)
-        cells = prune_path(found.cells, self.shortcut_free) if self.config.prune else found.cells
+        return self._result(found, self.shortcut_free, start_xy, start, goal_xy)
+
+    def _result(self, found: SearchResult, shortcut_free: np.ndarray, start_xy, start: Tuple[int, int],
+                goal_xy) -> PlanResult:
+        """The search's cell path as a pruned ``map`` polyline from the exact robot position to the exact goal."""
+        cells = prune_path(found.cells, shortcut_free) if self.config.prune else found.cells
         path = self.grid.cell_to_world(cells[:, 0], cells[:, 1])
         start_xy = np.asarray(start_xy, dtype=float).reshape(1, 2)
         if self._cell(start_xy) == start:

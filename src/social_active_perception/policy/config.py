@@ -47,7 +47,8 @@ class PolicyConfig:
     feasible_goals: bool = False
     personal_space_radius: float = 1.2
     personal_space_includes_group: bool = True
-    robot_radius: float = 0.275
+    robot_radius: float = 0.35
+    goal_clearance: float = 0.45
     unknown_is_occupied: bool = True
     n_angles: int = 36
     ring_step: float = 0.5
@@ -83,7 +84,7 @@ class PolicyConfig:
             if not getattr(self, name) > 0:
                 raise ValueError("%s must be > 0" % name)
         for name in ("min_group_distance", "association_radius", "match_radius", "approach_distance",
-                     "scan_distance", "personal_space_radius", "robot_radius", "ring_step",
+                     "scan_distance", "personal_space_radius", "robot_radius", "goal_clearance", "ring_step",
                      "people_approach_distance", "people_view_change", "people_pass_clearance"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)

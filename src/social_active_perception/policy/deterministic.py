@@ -352,7 +352,7 @@ class DeterministicPolicy:
         yaw = np.arctan2(centroid[1] - xy[:, 1], centroid[0] - xy[:, 0])
         cand = np.column_stack([xy, yaw])
         ok = goals_mod.feasible_mask(cand, robot[:2], self.nav if cfg.feasible_goals else None, people,
-                                     cfg.personal_space_radius)
+                                     cfg.personal_space_radius, cfg.goal_clearance)
         dx = targets[None, :, 0] - xy[:, None, 0]
         dy = targets[None, :, 1] - xy[:, None, 1]
         bearing = np.abs(goals_mod.wrap_angle(np.arctan2(dy, dx) - yaw[:, None]))
@@ -379,7 +379,7 @@ class DeterministicPolicy:
         cfg = self.config
         radii = cfg.people_approach_distance + cfg.ring_step * np.arange(max(cfg.n_rings, 1))
         cand = goals_mod.ring_candidates(robot, target, radii, cfg.n_angles)
-        ok = goals_mod.feasible_mask(cand, robot[:2], self.nav, others, cfg.personal_space_radius)
+        ok = goals_mod.feasible_mask(cand, robot[:2], self.nav, others, cfg.personal_space_radius, cfg.goal_clearance)
         dist = np.hypot(cand[:, 0] - robot[0], cand[:, 1] - robot[1])
         ok &= dist >= self.confirmation.min_baseline
         if not ok.any():
@@ -422,7 +422,8 @@ class DeterministicPolicy:
         for _, _, k, a, table in options:
             if a == Action.SCANNING:
                 goal = goals_mod.feasible_scanning_goal(robot, cfg.scan_distance, self.rng, self.nav, people,
-                                                        cfg.personal_space_radius, cfg.scan_mode, cfg.scan_samples)
+                                                        cfg.personal_space_radius, cfg.scan_mode, cfg.scan_samples,
+                                                        cfg.goal_clearance)
                 if goal is not None:
                     return a, None, None, goal, "" if a == action else "no feasible goal for %s" % action.name
                 continue
@@ -431,7 +432,7 @@ class DeterministicPolicy:
                 ppl = np.concatenate([people, table.points[table.labels == k]], axis=0)
             goal = goals_mod.feasible_approach_goal(robot, table.centroids[k], cfg.approach_distance, self.nav, ppl,
                                                     cfg.personal_space_radius, cfg.n_angles, cfg.ring_step,
-                                                    cfg.n_rings)
+                                                    cfg.n_rings, cfg.goal_clearance)
             if goal is not None:
                 reason = "" if (a == action and k == table.best) else "no feasible goal for the argmax group"
                 return a, table.kind, k, goal, reason

@@ -18,8 +18,10 @@ Beyond the thesis (its future work, 7.2; :func:`feasible_approach_goal`,
 :func:`feasible_scanning_goal`): candidates on rings around the group (the thesis goal first,
 then by distance from it) or random scanning poses are kept only when they are inside the map,
 free of the obstacles inflated by the robot radius (0.275 m, TIAGo base), reachable from the
-robot through free space (flood fill, :class:`~social_active_perception.navigation.grid.NavigableMap`)
-and at least the Hall personal-space radius (1.2 m) from every person. ``None`` when no
+robot through free space (flood fill, :class:`~social_active_perception.navigation.grid.NavigableMap`),
+optionally with more room to the nearest obstacle (``clearance``: a goal just outside the
+inflation cannot be reached without the obstacle stop blocking the last centimetres) and at
+least the Hall personal-space radius (1.2 m) from every person. ``None`` when no
 candidate qualifies: a goal inside an obstacle is never returned.
 """
 from __future__ import annotations
@@ -121,16 +123,19 @@ def ring_candidates(robot_pose, target_xy, radii, n_angles: int = 36) -> np.ndar
 
 
 def feasible_mask(candidates, robot_xy, nav: Optional[NavigableMap] = None, people=None,
-                  personal_radius: float = PERSONAL_SPACE_RADIUS) -> np.ndarray:
+                  personal_radius: float = PERSONAL_SPACE_RADIUS, clearance: float = 0.0) -> np.ndarray:
     """True for candidate poses (K, >=2) that are free, reachable and outside personal space.
 
-    ``nav`` None skips the map tests; ``people`` (P, 2) None or empty skips the personal space.
+    ``nav`` None skips the map tests; ``people`` (P, 2) None or empty skips the personal space;
+    ``clearance`` (m) > 0 also needs that much room from the goal to the nearest map obstacle.
     """
     c = np.asarray(candidates, dtype=float)
     c = c.reshape(-1, c.shape[-1]) if c.size else np.empty((0, 3))
     ok = np.isfinite(c[:, :2]).all(axis=1)
     if nav is not None:
         ok &= nav.reachable(np.asarray(robot_xy, dtype=float)[:2], c[:, :2])
+        if clearance > 0:
+            ok &= nav.clearance(c[:, :2]) >= clearance
     if people is not None:
         ppl = np.asarray(people, dtype=float).reshape(-1, 2)
         if len(ppl) and len(c):
@@ -140,12 +145,12 @@ def feasible_mask(candidates, robot_xy, nav: Optional[NavigableMap] = None, peop
 
 def feasible_approach_goal(robot_pose, target_xy, distance: float, nav: Optional[NavigableMap] = None,
                            people=None, personal_radius: float = PERSONAL_SPACE_RADIUS, n_angles: int = 36,
-                           ring_step: float = 0.5, n_rings: int = 4) -> Optional[np.ndarray]:
+                           ring_step: float = 0.5, n_rings: int = 4, clearance: float = 0.0) -> Optional[np.ndarray]:
     """The feasible candidate closest to the thesis goal, on rings ``distance + k * ring_step``."""
     robot = as_pose(robot_pose)
     radii = float(distance) + float(ring_step) * np.arange(max(int(n_rings), 1))
     cand = ring_candidates(robot, target_xy, radii, n_angles)
-    ok = feasible_mask(cand, robot[:2], nav, people, personal_radius)
+    ok = feasible_mask(cand, robot[:2], nav, people, personal_radius, clearance)
     idx = np.flatnonzero(ok)
     return cand[idx[0]].copy() if idx.size else None
 
@@ -153,10 +158,10 @@ def feasible_approach_goal(robot_pose, target_xy, distance: float, nav: Optional
 def feasible_scanning_goal(robot_pose, distance: float, rng: np.random.Generator,
                            nav: Optional[NavigableMap] = None, people=None,
                            personal_radius: float = PERSONAL_SPACE_RADIUS, mode: str = "circle",
-                           n_samples: int = 32) -> Optional[np.ndarray]:
+                           n_samples: int = 32, clearance: float = 0.0) -> Optional[np.ndarray]:
     """The first of ``n_samples`` random scanning poses that is feasible (None if none is)."""
     robot = as_pose(robot_pose)
     cand = _scan_samples(robot, distance, rng, mode, max(int(n_samples), 1))
-    ok = feasible_mask(cand, robot[:2], nav, people, personal_radius)
+    ok = feasible_mask(cand, robot[:2], nav, people, personal_radius, clearance)
     idx = np.flatnonzero(ok)
     return cand[idx[0]].copy() if idx.size else None

@@ -3,9 +3,11 @@
 Per goal: transform the target to ``~global_frame`` (``map``), check it (free on the map inflated
 by the robot radius, reachable), plan (A* / Dijkstra, :mod:`social_active_perception.navigation.planner`),
 publish the plan, follow it (pure pursuit, :mod:`social_active_perception.navigation.follower`)
-with the obstacle stop from the scan, and end SUCCEEDED within the goal tolerances, ABORTED (no
-map, no pose, infeasible goal, no plan, blocked too long, stuck, timeout, bad frame) or PREEMPTED
-(cancel or a new goal). Every end, and shutdown, sends a zero twist; every motion command goes
+with the obstacle stop from the (median-filtered) scan, replan round the scan's obstacles off the
+map when blocked (:mod:`social_active_perception.navigation.executor`, the same code the
+simulator's episodes drive with; each new plan is published too), and end SUCCEEDED within the
+goal tolerances, ABORTED (no map, no pose, infeasible goal, no plan, blocked too long, stuck,
+timeout, bad frame) or PREEMPTED (cancel or a new goal). Every end, and shutdown, sends a zero twist; every motion command goes
 through the TIAGo velocity/acceleration limiter. cmd_vel is only published while a goal runs.
 
 Topics (relative; launch/nav_server.launch remaps):
@@ -31,6 +33,7 @@ Private parameters (defaults: config/navigation.yaml): ``~action_name``, ``~glob
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from typing import Optional, Tuple
@@ -46,7 +49,8 @@ from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import LaserScan
 
 from social_active_perception.navigation import follower as fl
-from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
+from social_active_perception.navigation.executor import GoalExecution
+from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig, path_length
 from social_active_perception.ros.grid_msgs import (
     GridMsgError,
     compose2d,
@@ -214,7 +218,10 @@ class NavServerNode:
                     return None
                 self._laser_pose = (frame, tr[1])  # the laser is fixed on the base: cache it
         try:
-            return scan_points_in_base(scan_to_arrays(msg), self._laser_pose[1])
+            scan = scan_to_arrays(msg)
+            scan = dataclasses.replace(scan, ranges=fl.median_ranges(
+                scan.ranges, int(self.follower_config.scan_median_window)))
+            return scan_points_in_base(scan, self._laser_pose[1])
         except ScanError as e:
             rospy.logwarn_throttle(10.0, "%s: unusable scan: %s" % (rospy.get_name(), e))
             return None
@@ -302,13 +309,13 @@ class NavServerNode:
             return self._end("ABORTED", "no robot pose (tf %s -> %s) within %.1f s" % (
                 self.global_frame, self.robot_frame, self.tf_timeout))
         t0 = rospy.get_time()
-        plan = plan_on.plan(pose[:2], target[:2])
+        execution = GoalExecution(plan_on, target, self.follower_config, self.limits)
+        plan = execution.start(pose)
         if not plan.ok:
             return self._end("ABORTED", "no plan: %s (%s)" % (plan.message, plan.status))
         rospy.loginfo("%s: plan %.2f m, %d vertices, %d cells expanded, %.3f s", rospy.get_name(),
                       plan.length, len(plan.path), plan.expanded, rospy.get_time() - t0)
         self.pub_plan.publish(path_to_msg(plan.path, self.global_frame, rospy.Time.now(), float(target[2])))
-        follower = fl.PathFollower(plan.path, target, self.follower_config, self.limits)
 
         rate = rospy.Rate(self.rate_hz)
         last_pose_t = rospy.get_time()
@@ -329,7 +336,12 @@ class NavServerNode:
                 continue
             last_pose_t = now
             obstacles = self.scan_points() if self.obstacle_stop else None
-            cmd = follower.step(pose, now, self.limiter.last, obstacles)
+            cmd = execution.step(pose, now, self.limiter.last, obstacles)
+            if execution.new_path is not None:
+                rospy.loginfo("%s: blocked: replanned round %s (%.2f m)", rospy.get_name(),
+                              "the scan's obstacles off the map", path_length(execution.new_path))
+                self.pub_plan.publish(path_to_msg(execution.new_path, self.global_frame, rospy.Time.now(),
+                                                  float(target[2])))
             if cmd.status == fl.SUCCEEDED:
                 return self._end("SUCCEEDED", "reached (%.3f m, %.3f rad from the goal)" % (
                     cmd.distance_to_goal, abs(cmd.yaw_error)))
