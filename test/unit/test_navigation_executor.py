@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import ndimage
 
 from social_active_perception.navigation.executor import GoalExecution, base_to_map
 from social_active_perception.navigation.follower import (
@@ -18,7 +19,7 @@ from social_active_perception.navigation.follower import (
     VelocityLimiter,
     median_ranges,
 )
-from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid
+from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid, inflate
 from social_active_perception.navigation.planner import (
     GOAL_IN_OBSTACLE,
     GOAL_UNREACHABLE,
@@ -26,6 +27,8 @@ from social_active_perception.navigation.planner import (
     OK,
     GlobalPlanner,
     PlannerConfig,
+    cell_costs,
+    grid_search,
 )
 
 DT = 0.05
@@ -135,6 +138,51 @@ def test_plan_around_outcomes():
     near = planner.plan_around([3.8, 1.0], [1.0, 1.0], [[4.0, 1.0]])
     assert near.ok and np.allclose(near.path[0], [3.8, 1.0])
     assert np.hypot(*(near.path[1] - [4.0, 1.0])) > cfg.scan_obstacle_radius - RES  # (cell centres)
+
+
+def _plan_around_on_the_whole_map(planner, start_xy, goal_xy, pts):
+    """Reference: plan_around recomputing inflation and costs over the whole map."""
+    cfg, grid = planner.config, planner.grid
+    rows, cols = grid.world_to_cell(np.asarray(pts, dtype=float).reshape(-1, 2))
+    marks = np.zeros(grid.shape, dtype=bool)
+    marks[rows, cols] = True
+    temp = inflate(marks, cfg.scan_obstacle_radius, grid.resolution)
+    blocked = planner.nav.blocked | temp
+    goal = planner._cell(goal_xy)
+    if blocked[goal]:
+        return None, GOAL_IN_OBSTACLE
+    start = planner.nav.nearest_free_cell(start_xy)
+    if temp[start]:
+        _, idx = ndimage.distance_transform_edt(blocked, return_indices=True)
+        start = (int(idx[0][start]), int(idx[1][start]))
+    occupied = grid.occupied_mask() | marks
+    cost = cell_costs(blocked, occupied, grid.resolution, cfg.robot_radius, cfg.cost_weight, cfg.cost_distance)
+    found = grid_search(cost, start, goal, grid.resolution, cfg.algorithm)
+    return found, OK if found.found else NO_PATH
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_plan_around_in_a_window_equals_recomputing_the_whole_map(seed):
+    rng = np.random.default_rng(seed)
+    d = corridor(8.0, 4.0).data.copy()
+    for _ in range(4):  # a few mapped boxes
+        r, c = rng.integers(5, 70), rng.integers(5, 150)
+        d[r:r + 6, c:c + 6] = 100
+    planner = GlobalPlanner(OccupancyGrid(d, RES))
+    start, goal = np.array([0.8, 2.0]), np.array([7.2, rng.uniform(0.8, 3.2)])
+    if planner.check_goal(start, goal) != OK:
+        return
+    people = rng.uniform([1.0, 0.5], [7.0, 3.5], size=(int(rng.integers(1, 4)), 2))
+    pts = np.vstack([person_points(p, n=12) for p in people])
+    if rng.random() < 0.3:
+        pts = np.vstack([pts, start + [0.3, 0.0]])  # the robot starts inside a disc
+    found, status = _plan_around_on_the_whole_map(planner, start, goal, pts)
+    plan = planner.plan_around(start, goal, pts)
+    assert plan.status == status
+    if status == OK:
+        assert plan.cost == pytest.approx(found.cost, rel=1e-9)
+        np.testing.assert_array_equal(plan.cells, found.cells)
 
 
 def test_off_map_keeps_only_what_the_map_does_not_explain():

@@ -133,6 +133,11 @@ class NavigableMap:
         out[ok] = ~self.blocked[rows[ok], cols[ok]]
         return out
 
+    @property
+    def clearance_grid(self) -> np.ndarray:
+        """(H, W) metres from each cell centre to the nearest obstacle cell centre (``inf``: no obstacles)."""
+        return self._clearance
+
     def clearance(self, xy) -> np.ndarray:
         """(N,) metres from each point's cell centre to the nearest obstacle cell centre (before
         inflation); 0 off the map, ``inf`` on a map without obstacles."""

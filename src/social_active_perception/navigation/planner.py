@@ -1,7 +1,8 @@
 """Global planner: A* (8-connected, octile heuristic) or Dijkstra on the inflated occupancy grid.
 
 Frame ``map``; grid conventions of :mod:`social_active_perception.navigation.grid`. The map is
-inflated by the robot radius (TIAGo base: 0.275 m) with :class:`~.grid.NavigableMap`, so a cell is
+inflated by the robot radius (default 0.35 m: the TIAGo base's 0.275 m plus a path-tracking margin,
+so that the follower's obstacle stop lets it pass) with :class:`~.grid.NavigableMap`, so a cell is
 traversable exactly when a robot centred on it clears every obstacle cell centre by that radius.
 
 Cost model (both algorithms, so A* and Dijkstra return the same cost):
@@ -33,7 +34,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from scipy import ndimage
 
-from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid, inflate
+from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid
 
 ALGORITHMS = ("astar", "dijkstra")
 SQRT2 = math.sqrt(2.0)
@@ -385,27 +386,46 @@ class GlobalPlanner:
             return PlanResult(status)
         rows, cols = grid.world_to_cell(pts)
         inside = grid.in_bounds(rows, cols)
-        marks = np.zeros(grid.shape, dtype=bool)
-        marks[rows[inside], cols[inside]] = True
-        temp_blocked = inflate(marks, cfg.scan_obstacle_radius, grid.resolution)
-        blocked = self.nav.blocked | temp_blocked
+        if not inside.any():
+            return self.plan(start_xy, goal_xy)
+        rows, cols = rows[inside], cols[inside]
+        # The points change the map only near them: the disc, the cost gradient (robot_radius +
+        # cost_distance) and the pruning margin. Work in that window, the rest keeps the map's costs.
+        reach = max(cfg.scan_obstacle_radius + cfg.prune_margin, cfg.robot_radius + cfg.cost_distance)
+        m = int(math.ceil(reach / grid.resolution)) + 2
+        h, w = grid.shape
+        win = (slice(max(int(rows.min()) - m, 0), min(int(rows.max()) + m + 1, h)),
+               slice(max(int(cols.min()) - m, 0), min(int(cols.max()) + m + 1, w)))
+        marks = np.zeros((win[0].stop - win[0].start, win[1].stop - win[1].start), dtype=bool)
+        marks[rows - win[0].start, cols - win[1].start] = True
+        to_marks = ndimage.distance_transform_edt(~marks) * grid.resolution  # m, exact: every mark is inside
+        temp_blocked = to_marks <= cfg.scan_obstacle_radius
+        blocked = self.nav.blocked.copy()
+        blocked[win] |= temp_blocked
         goal = self._cell(goal_xy)
         if blocked[goal]:
             return PlanResult(GOAL_IN_OBSTACLE)
         start = self.nav.nearest_free_cell(start_xy)
-        if temp_blocked[start]:
+        local = (start[0] - win[0].start, start[1] - win[1].start)
+        if 0 <= local[0] < marks.shape[0] and 0 <= local[1] < marks.shape[1] and temp_blocked[local]:
             # out of the temporary discs the shortest way: the nearest cell free of both
-            _, idx = ndimage.distance_transform_edt(blocked, return_indices=True)
-            start = (int(idx[0][start]), int(idx[1][start]))
+            _, idx = ndimage.distance_transform_edt(blocked[win], return_indices=True)
+            start = (int(idx[0][local]) + win[0].start, int(idx[1][local]) + win[1].start)
             if blocked[start]:
                 return PlanResult(START_BLOCKED)
-        occupied = self._occupied | marks
-        cost = cell_costs(blocked, occupied, grid.resolution, cfg.robot_radius,
-                          cfg.cost_weight, cfg.cost_distance)
+        cost = self.cost.copy()
+        local_cost = np.ones(marks.shape, dtype=np.float64)
+        if cfg.cost_weight > 0 and cfg.cost_distance > 0:
+            clearance = np.minimum(self.nav.clearance_grid[win], to_marks)  # to the map's obstacles or the points
+            t = np.clip(1.0 - (clearance - cfg.robot_radius) / cfg.cost_distance, 0.0, 1.0)
+            local_cost += cfg.cost_weight * t * t
+        local_cost[blocked[win]] = np.inf
+        cost[win] = local_cost
         found = grid_search(cost, start, goal, grid.resolution, cfg.algorithm)
         if not found.found:
             return PlanResult(NO_PATH, expanded=found.expanded)
-        free = self.shortcut_free & ~inflate(marks, cfg.scan_obstacle_radius + cfg.prune_margin, grid.resolution)
+        free = self.shortcut_free.copy()
+        free[win] &= to_marks > cfg.scan_obstacle_radius + cfg.prune_margin
         return self._result(found, free, start_xy, start, goal_xy)
 
     def plan(self, start_xy, goal_xy) -> PlanResult:
