@@ -126,6 +126,7 @@ confirmation:
   min_hit_ratio: 0.5          # detected in this share of the windows it was in the field of view
   half_fov: 1.80437970161     # rad, laser half field of view (Listing 5.1) for the hit ratio
   view_range: 8.0             # m, farther positions do not count as in view
+  occlusion_margin: 0.3       # m, a window whose median-scan beam towards the track returned this much nearer did not see it (0: occlusion ignored)
   laser_x: 0.202              # m, laser ahead of base_footprint
   position: mean              # a track's position: mean of its detections | last (walking people)
   # Beyond the thesis: cones, bins and box corners that the detector keeps (policy/confirmation.py,
@@ -134,6 +135,7 @@ confirmation:
   min_footprint_share: 0.34   # share of the track's measured outlines that must look like two legs
   min_footprint_rms: 0.03     # m, two legs: circle-fit RMS of the outline in the median scan >= this ...
   max_footprint_rms: 0.045    # m, ... and <= this (box corners are above)
+  min_pair_radius: 0.09       # m, ... over a fitted circle at least this big (two legs span ~0.3 m; 0: not checked)
   # A round outline (RMS < min_footprint_rms) also looks like a person when its fitted circle has one
   # leg's radius (the other leg hidden behind it): Kasa fits of the median scan, biased low by the noise,
   # give 0.044-0.059 m for a 0.067 m leg, 0.074-0.099 for a cone, <= 0.04 for a pole. 0 / 0: off.

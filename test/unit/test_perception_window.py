@@ -124,11 +124,25 @@ def test_snapshot_footprint_unknown_when_the_laser_moved_or_too_few_scans():
     assert np.isnan(two.footprint()).all()
 
 
+def test_snapshot_view_is_the_median_scan_of_a_still_window():
+    pose = np.array([1.0, 2.0, 0.5])
+    ranges = _legs_and_cone_scan()
+    snap = _window_with([pose] * 5, ranges, np.array([[2.0, 0.5]])).snapshot()
+    assert snap.view is not None
+    np.testing.assert_allclose(snap.view.pose, pose)
+    np.testing.assert_allclose(snap.view.ranges, ranges)
+    # the wall 6 m ahead of the laser is hidden behind the legs (2 m) on their bearing, not beside them
+    behind = pw.laser_to_map(np.array([[5.9, 0.4 * 5.9 / 2.0], [5.9, 0.0]]), pose)  # behind one leg
+    assert snap.view.occluded(behind, 0.3).tolist() == [True, False]
+    moved = _window_with([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]], ranges, np.array([[2.0, 0.5]])).snapshot()
+    assert moved.view is None
+
+
 def test_snapshot_without_raw_scans_has_no_footprint():
     w = pw.PerceptionWindow(0.15, 0.5, 0.35)
     w.add_detections([0.0, 0.0, 0.0], np.array([[2.0, 0.5]]), np.array([0.9]))
     snap = w.snapshot()
-    assert snap.people_footprint is None and snap.people_outline_radius is None
+    assert snap.people_footprint is None and snap.people_outline_radius is None and snap.view is None
     assert np.isnan(snap.footprint()).all() and snap.footprint().shape == (1,)
     assert np.isnan(snap.outline_radius()).all() and snap.outline_radius().shape == (1,)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from social_active_perception.io_utils import load_yaml, package_path
+from social_active_perception.perception.window import LaserView
 from social_active_perception.policy import PRESETS, Action, DeterministicPolicy
 from social_active_perception.policy.confirmation import (
     THESIS,
@@ -75,6 +76,56 @@ def test_hit_ratio_counts_windows_in_view():
     poses = [[0, 0, 0], [0.2, 0, math.pi], [0.4, 0, math.pi], [1.0, 0, 0]]
     out = [t.update(p, d, [0.9] * len(d), float(k)) for k, (p, d) in enumerate(zip(poses, dets))]
     assert out[3].tolist() == [True] and t.tracks[0].in_view == 2
+
+
+def _view(laser_pose, occluder_range=None, half=0.2, n=361):
+    """A LaserView from ``laser_pose`` (map): 6 m everywhere, ``occluder_range`` m within +-``half`` rad of the heading."""
+    a = np.linspace(-1.8, 1.8, n)
+    r = np.full(n, 6.0)
+    if occluder_range is not None:
+        r[np.abs(a) <= half] = occluder_range
+    return LaserView(np.asarray(laser_pose, dtype=float), a, r)
+
+
+def test_laser_view_occlusion_geometry():
+    v = _view([0.0, 0.0, 0.0], occluder_range=2.0)
+    # behind the occluder (2 m) on the heading; in front of it; beside it (bearing 0.64 rad, beam 6 m);
+    # just behind the occluder (within the margin); outside the beams' span (bearing pi)
+    pts = np.array([[4.0, 0.0], [1.5, 0.0], [4.0, 3.0], [2.2, 0.0], [-3.0, 0.0]])
+    assert v.occluded(pts, 0.3).tolist() == [True, False, False, False, False]
+    assert v.occluded(pts, 2.5).tolist() == [False] * 5
+    # the laser's pose is applied: the same scene seen from (1, 1) facing +y
+    v2 = _view([1.0, 1.0, math.pi / 2], occluder_range=2.0)
+    assert v2.occluded([[1.0, 5.0], [1.0, 2.5]], 0.3).tolist() == [True, False]
+    back = LaserView.from_json(v.to_json())
+    np.testing.assert_allclose(back.angles, v.angles, atol=1e-12)
+    np.testing.assert_allclose(back.ranges, v.ranges)
+    inf = LaserView(np.zeros(3), np.array([-0.1, 0.0, 0.1]), np.array([np.inf, np.inf, np.inf]))
+    assert LaserView.from_json(inf.to_json()).ranges.tolist() == [math.inf] * 3
+    assert not inf.occluded([[3.0, 0.0]], 0.3).any()  # no return: nothing in front
+    assert LaserView.from_json(None) is None and LaserView.from_json(v) is v
+
+
+def test_hidden_windows_do_not_count_against_the_hit_ratio():
+    # detected, then in view in four windows in which someone stands in front of the person (the
+    # beam returns at 1.5 m, the person is at 3 m), then detected again from 1 m further on
+    windows = [([0, 0, 0], PERSON, None)]
+    windows += [([0.1 * k, 0, 0], np.zeros((0, 2)), _view([0.202 + 0.1 * k, 0, 0], 1.5)) for k in range(4)]
+    windows += [([1.0, 0, 0], PERSON, None)]
+
+    def run(cfg):
+        t = PersonTracker(cfg)
+        out = [t.update(p, d, [0.9] * len(d), float(k), view=v) for k, (p, d, v) in enumerate(windows)]
+        return t.tracks[0], out[-1].tolist()
+
+    track, last = run(PLAIN)  # occlusion_margin 0.3 (the default)
+    assert track.in_view == 2 and last == [True]
+    track, last = run(replace(PLAIN, occlusion_margin=0.0))  # occlusion ignored: 2 hits in 6 windows
+    assert track.in_view == 6 and last == [False]
+    # unobstructed views in which the person was missed still count against it
+    windows[1:4] = [([0.0, 0, 0], np.zeros((0, 2)), _view([0.202, 0, 0], None))] * 3
+    track, last = run(PLAIN)
+    assert track.in_view == 5 and last == [False]
 
 
 def test_field_of_view_geometry():
@@ -244,6 +295,25 @@ def test_footprint_share_boundaries_and_inf():
     t2 = PersonTracker(VETO)
     assert feed(t2, ["inf", "inf", "inf"]) == [False, False, False]  # JSON logs write "inf"
     assert feed(PersonTracker(VETO), [None, None, None]) == [False, True, True]  # never measured: no veto
+
+
+def test_a_rough_outline_too_small_for_two_legs_is_not_a_pair():
+    # a cone whose outline fits RMS 0.031 (inside the two-leg band) over a 0.069 m circle
+    def run(cfg, radius):
+        t = PersonTracker(cfg)
+        return [t.update(v, PERSON, [0.9], float(k), footprint=[0.031], outline_radius=[radius]).tolist()[0]
+                for k, v in enumerate(VIEWS)]
+
+    pair = replace(VETO, min_pair_radius=0.09)
+    assert run(pair, 0.069) == [False, False, False]
+    assert run(pair, 0.11) == [False, True, True]  # two legs side by side: a circle of >= 0.10 m
+    assert run(pair, float("nan")) == [False, True, True]  # radius unknown: not checked
+    assert run(replace(pair, min_pair_radius=0.0), 0.069) == [False, True, True]  # check off
+    t = PersonTracker(pair)
+    t.update(VIEWS[0], PERSON, [0.9], 0.0, footprint=[0.031], outline_radius=[0.069])
+    t.update(VIEWS[1], PERSON, [0.9], 1.0, footprint=[0.035], outline_radius=[0.12])
+    assert t.tracks[0].footprint_share(0.03, 0.045, 0.04, 0.06, 0.09) == pytest.approx(0.5)
+    assert t.tracks[0].footprint_share(0.03, 0.045, 0.04, 0.06, 0.0) == pytest.approx(1.0)
 
 
 def test_min_footprint_views_vetoes_a_still_track_that_was_never_measured():

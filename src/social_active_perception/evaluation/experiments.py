@@ -524,8 +524,12 @@ PRESET_NOTES: Dict[str, str] = {
 
 
 def footprint_description(c: Dict[str, Any]) -> str:
-    """The footprint veto and the field-of-view margin of the tracked rule, as a sentence ('' when off)."""
+    """Occlusion, the footprint veto and the field-of-view margin of the tracked rule, as sentences ('' when off)."""
     text = ""
+    if c.get("occlusion_margin", 0) > 0:
+        text += (" A window counts as in view only if its median scan's beam towards the track did not return "
+                 ">= %.2f m before it (hidden behind something is not missed; `--confirm occlusion_margin=0`: "
+                 "occlusion ignored)." % c["occlusion_margin"])
     if c.get("fov_margin", 0) > 0:
         text += (" The detection that completes these is >= %.2f rad inside the edge of the field of view."
                  % c["fov_margin"])
@@ -534,14 +538,15 @@ def footprint_description(c: Dict[str, Any]) -> str:
         if c.get("max_leg_radius", 0) > 0:
             leg = (" or one leg with the other hidden (a round outline whose fitted circle has a radius of %.3f-%.3f m)"
                    % (c["min_leg_radius"], c["max_leg_radius"]))
+        pair = (" over a circle of radius >= %.3f m" % c["min_pair_radius"]) if c.get("min_pair_radius", 0) > 0 else ""
         text += (" Footprint veto (perception/footprint.py): of the track's views with a measured outline (circle-fit "
-                 "RMS in the window's median scan), >= %.0f%% look like two legs (RMS %.3f-%.3f m)%s, unless the track "
+                 "RMS in the window's median scan), >= %.0f%% look like two legs (RMS %.3f-%.3f m%s)%s, unless the track "
                  "moved > %.2f m." % (100 * c["min_footprint_share"], c["min_footprint_rms"], c["max_footprint_rms"],
-                                      leg, c["moving_spread"]))
+                                      pair, leg, c["moving_spread"]))
         if c.get("min_footprint_views", 0) > 0:
             text += " A still track needs >= %d measured views." % c["min_footprint_views"]
-        text += (" (The veto's thresholds, the leg radius band and the margin were chosen on scratch lab runs of "
-                 "seeds 0-5 and 10-15; `--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 "
+        text += (" (The veto's thresholds, the leg radius band, the pair radius, the occlusion margin and the margin "
+                 "were chosen on scratch lab runs of seeds 0-5 and 10-15; `--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 "
                  "fov_margin=0` switches the veto and the margin off, `--confirm max_leg_radius=0` the leg band.)")
     return text
 

@@ -13,7 +13,8 @@ that scan, and :meth:`PerceptionWindow.snapshot` merges them:
   a merged person keeps its best confidence and the number of scans it was seen in;
 * footprint (beyond the thesis, when the raw scans were added with :meth:`PerceptionWindow.add_ranges`
   and the laser stood still): each person's outline roundness in the per-beam median scan
-  (:mod:`~social_active_perception.perception.footprint`), ``nan`` when unknown.
+  (:mod:`~social_active_perception.perception.footprint`), ``nan`` when unknown; and that median
+  scan itself (:class:`LaserView`), so the tracked rule can tell a hidden person from a missed one.
 
 Shared by ``policy_node`` (ROS) and the in-process episode runner, so both see the same state.
 """
@@ -99,6 +100,48 @@ def merge_detections(xy: np.ndarray, conf: np.ndarray, radius: float):
     return np.asarray(centres), np.asarray(best), np.asarray(support, dtype=np.int64)
 
 
+@dataclass(frozen=True)
+class LaserView:
+    """What one window's laser could see: the per-beam median ``ranges`` (N,) (m, ``inf`` = no
+    return) over the beam ``angles`` (N,) (rad, laser frame, increasing) from ``pose`` [x, y, yaw]
+    (laser in ``map``). Used to tell a person hidden behind something from one the detector missed."""
+
+    pose: np.ndarray
+    angles: np.ndarray
+    ranges: np.ndarray
+
+    def occluded(self, xy, margin: float) -> np.ndarray:
+        """(N,) True where the beam towards a ``map`` point returned more than ``margin`` m before
+        it (something stood in front). Points outside the beams' angular span are not occluded."""
+        p = map_to_laser(np.asarray(xy, dtype=float).reshape(-1, 2), self.pose)
+        out = np.zeros(len(p), dtype=bool)
+        a, r = np.asarray(self.angles, dtype=float), np.asarray(self.ranges, dtype=float)
+        if not len(p) or len(a) < 2:
+            return out
+        bearing = np.arctan2(p[:, 1], p[:, 0])
+        dist = np.hypot(p[:, 0], p[:, 1])
+        inside = (bearing >= a[0]) & (bearing <= a[-1])
+        beam = np.clip(np.searchsorted(a, bearing), 1, len(a) - 1)
+        beam = np.where(np.abs(a[beam - 1] - bearing) < np.abs(a[beam] - bearing), beam - 1, beam)
+        with np.errstate(invalid="ignore"):
+            out[inside] = r[beam[inside]] < dist[inside] - float(margin)
+        return out
+
+    def to_json(self) -> dict:
+        return {"pose": np.round(self.pose, 4).tolist(), "angle_min": float(self.angles[0]),
+                "angle_increment": float((self.angles[-1] - self.angles[0]) / max(len(self.angles) - 1, 1)),
+                "ranges": [None if not np.isfinite(v) else round(float(v), 3) for v in self.ranges]}
+
+    @classmethod
+    def from_json(cls, d) -> Optional[LaserView]:
+        """Inverse of :meth:`to_json`; a :class:`LaserView` or ``None`` passes through."""
+        if d is None or isinstance(d, LaserView):
+            return d
+        r = np.array([np.inf if v is None else float(v) for v in d["ranges"]], dtype=float)
+        a = float(d["angle_min"]) + float(d["angle_increment"]) * np.arange(len(r))
+        return cls(np.asarray(d["pose"], dtype=float).reshape(3), a, r)
+
+
 @dataclass
 class Snapshot:
     """Merged perception of one window, ``map`` frame."""
@@ -114,6 +157,7 @@ class Snapshot:
     n_scans: int
     people_footprint: Optional[np.ndarray] = None  # (P,) outline circle-fit RMS (m), nan = unknown; None = not measured
     people_outline_radius: Optional[np.ndarray] = None  # (P,) that circle's radius (m), nan = unknown
+    view: Optional[LaserView] = None  # the window's median scan (None: no raw scans, or the robot moved)
 
     def footprint(self) -> np.ndarray:
         """(P,) :attr:`people_footprint`, all ``nan`` when it was not measured."""
@@ -198,16 +242,21 @@ class PerceptionWindow:
                 self._moved = True
         self._ranges.append(r)
 
-    def _footprint(self, people_map: np.ndarray) -> Optional[np.ndarray]:
+    def _median_scan(self):
+        """(median (N,), agreement (N,)) of the window's raw scans; None without raw scans or when it moved."""
+        if not self._ranges or self._moved:
+            return None
+        return median_ranges(np.vstack(self._ranges), self.footprint_config.agree)
+
+    def _footprint(self, people_map: np.ndarray, median) -> Optional[np.ndarray]:
         """(P, 2) [RMS, radius] of :func:`footprint_fit`; None without raw scans."""
         if not self._ranges:
             return None
         out = np.full((len(people_map), 2), np.nan)
-        if self._moved or len(self._ranges) < self.footprint_config.min_scans or not len(people_map):
+        if median is None or len(self._ranges) < self.footprint_config.min_scans or not len(people_map):
             return out
         laser = map_to_laser(people_map, self._range_pose)
-        med, agreement = median_ranges(np.vstack(self._ranges), self.footprint_config.agree)
-        return footprint_fit(med, self._range_angles, laser, self.footprint_config, agreement)
+        return footprint_fit(median[0], self._range_angles, laser, self.footprint_config, median[1])
 
     def snapshot(self) -> Snapshot:
         def cat(parts: List[np.ndarray], width: int) -> np.ndarray:
@@ -218,7 +267,8 @@ class PerceptionWindow:
         conf = np.concatenate(self._det_conf) if self._det_conf else np.zeros(0)
         centres, best, support = merge_detections(cat(self._det_xy, 2), conf, self.merge_radius)
         keep = (best >= self.conf_thresh) & (support >= self.min_support)
-        fit = self._footprint(centres[keep])
+        median = self._median_scan()
+        fit = self._footprint(centres[keep], median)
         return Snapshot(
             likely=likely,
             undefined=undefined,
@@ -231,4 +281,6 @@ class PerceptionWindow:
             n_scans=self.n_scans,
             people_footprint=None if fit is None else fit[:, 0],
             people_outline_radius=None if fit is None else fit[:, 1],
+            view=None if median is None else LaserView(self._range_pose.copy(),
+                                                        np.asarray(self._range_angles, dtype=float), median[0]),
         )

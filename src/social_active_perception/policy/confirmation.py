@@ -19,16 +19,21 @@ the first snapshot at which all of these hold:
 * the median confidence of those detections >= ``min_median_confidence`` (it stayed confident
   from the new viewpoints instead of fading);
 * detected in at least ``min_hit_ratio`` of the windows in which its position was inside the
-  laser's field of view (+-``half_fov`` about the laser's heading, closer than ``view_range``;
-  occlusions are not modelled, so this is a lower bound for people behind others);
+  laser's field of view (+-``half_fov`` about the laser's heading, closer than ``view_range``)
+  and, when the window's median scan is known (:class:`~social_active_perception.perception.window.LaserView`,
+  beyond the thesis), not hidden: a window whose beam towards the track returned more than
+  ``occlusion_margin`` m before it saw whatever stands in front, not the person (``0``: occlusion
+  not modelled, the session-5 rule, a lower bound for people behind others);
 * (``fov_margin`` > 0) the detection that completes these conditions lies at least ``fov_margin``
   rad inside the edge of the field of view: there the detector sees a cut outline (a desk's side
   cut by the edge looks like a leg);
 * footprint veto (beyond the thesis; see below to switch it off): of the views of the track with a measured outline
   (:mod:`~social_active_perception.perception.footprint`: the circle-fit RMS of the window's
   median scan; ``inf`` on a wall or a desk side), at least ``min_footprint_share`` look like two
-  legs: RMS in [``min_footprint_rms``, ``max_footprint_rms``], or one leg: a round outline (RMS below
-  the band) whose fitted circle has a leg's radius, [``min_leg_radius``, ``max_leg_radius``] (the
+  legs: RMS in [``min_footprint_rms``, ``max_footprint_rms``] over a fitted circle of at least
+  ``min_pair_radius`` (two legs side by side span ~0.3 m, their circle's radius is 0.10 m and
+  more; an object as rough but smaller is not a pair of legs; 0 = not checked), or one leg: a
+  round outline (RMS below the band) whose fitted circle has a leg's radius, [``min_leg_radius``, ``max_leg_radius``] (the
   other leg is hidden behind it: seen side-on, or half hidden by another person; ``max_leg_radius``
   0 switches this off). A cone, bin or pole stays one clean circle of another size (below the
   band; cones and bins larger, poles smaller than a leg), a box corner is above it. Views without a measurement (far, partly
@@ -50,6 +55,7 @@ from scipy.optimize import linear_sum_assignment
 
 from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.perception.footprint import footprints_from_json
+from social_active_perception.perception.window import LaserView
 from social_active_perception.policy.memory import as_points
 
 RULES = ("any", "tracked")
@@ -69,6 +75,7 @@ class ConfirmationConfig:
     min_hit_ratio: float = 0.5
     half_fov: float = 1.80437970161
     view_range: float = 8.0
+    occlusion_margin: float = 0.3
     laser_x: float = 0.202
     position: str = "mean"
     fov_margin: float = 0.25
@@ -79,6 +86,7 @@ class ConfirmationConfig:
     max_footprint_rms: float = 0.045
     min_leg_radius: float = 0.04
     max_leg_radius: float = 0.06
+    min_pair_radius: float = 0.09
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -90,7 +98,8 @@ class ConfirmationConfig:
         if self.min_footprint_views < 0:
             raise ValueError("min_footprint_views must be >= 0")
         for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range", "min_footprint_rms",
-                     "max_footprint_rms", "moving_spread", "fov_margin", "min_leg_radius", "max_leg_radius"):
+                     "max_footprint_rms", "moving_spread", "fov_margin", "min_leg_radius", "max_leg_radius",
+                     "occlusion_margin", "min_pair_radius"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
         if self.max_leg_radius > 0 and not self.min_leg_radius < self.max_leg_radius:
@@ -166,17 +175,18 @@ class Track:
             return 0.0
         return float(np.hypot(*np.ptp(np.asarray(self.detection_xy), axis=0)))
 
-    def footprint_share(self, low: float, high: float, leg_low: float = 0.0, leg_high: float = 0.0) -> float:
+    def footprint_share(self, low: float, high: float, leg_low: float = 0.0, leg_high: float = 0.0,
+                        pair_low: float = 0.0) -> float:
         """Share of its measured outlines that look like a person (nan when none was measured): two legs,
-        RMS in [low, high] m, or (``leg_high`` > 0) one round leg, RMS < low with a fitted radius in
-        [leg_low, leg_high] m."""
+        RMS in [low, high] m with a fitted radius >= ``pair_low`` m (unknown radius: not checked), or
+        (``leg_high`` > 0) one round leg, RMS < low with a fitted radius in [leg_low, leg_high] m."""
         if not self.footprints:
             return float("nan")
         v = np.asarray(self.footprints)
-        person = (v >= low) & (v <= high)
-        if leg_high > 0:
-            r = np.asarray(self.outline_radii, dtype=float)
-            with np.errstate(invalid="ignore"):
+        r = np.asarray(self.outline_radii, dtype=float)
+        with np.errstate(invalid="ignore"):
+            person = (v >= low) & (v <= high) & ~(r < pair_low)
+            if leg_high > 0:
                 person |= (v < low) & (r >= leg_low) & (r <= leg_high)
         return float(np.mean(person))
 
@@ -195,10 +205,11 @@ def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.
 class PersonTracker:
     """Applies a :class:`ConfirmationConfig` to successive perception snapshots.
 
-    ``update(robot_pose, people, confidence, time, footprint=None, outline_radius=None)`` -> (P,)
-    bool: which of this snapshot's people belong to a confirmed person (with ``rule: any`` every one
-    of them). ``footprint`` (P,) is each person's outline RMS in m (nan: not measured) and
-    ``outline_radius`` (P,) the radius of that outline's fitted circle (nan / None: unknown).
+    ``update(robot_pose, people, confidence, time, footprint=None, outline_radius=None, view=None)``
+    -> (P,) bool: which of this snapshot's people belong to a confirmed person (with ``rule: any``
+    every one of them). ``footprint`` (P,) is each person's outline RMS in m (nan: not measured),
+    ``outline_radius`` (P,) the radius of that outline's fitted circle (nan / None: unknown) and
+    ``view`` the window's median scan (a LaserView or its JSON; None: occlusion unknown).
     """
 
     def __init__(self, config: Optional[ConfirmationConfig] = None) -> None:
@@ -227,9 +238,10 @@ class PersonTracker:
         if len(t.footprints) < c.min_footprint_views:
             return False
         return not t.footprints or t.footprint_share(c.min_footprint_rms, c.max_footprint_rms, c.min_leg_radius,
-                                                     c.max_leg_radius) >= c.min_footprint_share
+                                                     c.max_leg_radius, c.min_pair_radius) >= c.min_footprint_share
 
-    def update(self, robot_pose, people, confidence, time: float, footprint=None, outline_radius=None) -> np.ndarray:
+    def update(self, robot_pose, people, confidence, time: float, footprint=None, outline_radius=None,
+               view=None) -> np.ndarray:
         cfg = self.config
         robot = np.asarray(robot_pose, dtype=float).reshape(3)
         xy = as_points(people)
@@ -259,9 +271,13 @@ class PersonTracker:
             assigned[i] = len(self.tracks) - 1
         hit = set(assigned.tolist())
         if self.tracks:
-            view = in_field_of_view(robot, np.asarray([t.xy for t in self.tracks]), cfg)
+            txy = np.asarray([t.xy for t in self.tracks])
+            seen = in_field_of_view(robot, txy, cfg)
+            laser_view = LaserView.from_json(view)
+            if laser_view is not None and cfg.occlusion_margin > 0:
+                seen &= ~laser_view.occluded(txy, cfg.occlusion_margin)
             for j, t in enumerate(self.tracks):
-                if j in hit or view[j]:
+                if j in hit or seen[j]:
                     t.in_view += 1
         for i, j in enumerate(assigned.tolist()):
             t = self.tracks[j]

@@ -235,7 +235,7 @@ class DeterministicPolicy:
                             np.asarray(u, dtype=float), best)
 
     def decide(self, robot_pose, likely_points, undefined_points, detections=None, confidences=None,
-               time: Optional[float] = None, footprint=None, outline_radius=None) -> Decision:
+               time: Optional[float] = None, footprint=None, outline_radius=None, view=None) -> Decision:
         """Choose the next action (Algorithm 15 lines 2-12).
 
         ``robot_pose`` [x, y, yaw]; ``likely_points`` (N_L, 2) and ``undefined_points`` (N_U, 2)
@@ -243,8 +243,9 @@ class DeterministicPolicy:
         before the action for the reward; None keeps the detections of the last :meth:`observe`).
         All in the global frame. ``confidences`` (P,) of the detections (None: 1.0) and ``time``
         (s, None: the decision count) and ``footprint`` (P,) (outline RMS in m, nan = unknown; None: not
-        measured) and ``outline_radius`` (P,) (that outline's fitted circle radius, m) feed the person
-        tracker of ``people_first``. Raises
+        measured) and ``outline_radius`` (P,) (that outline's fitted circle radius, m) and ``view``
+        (the window's median scan, a LaserView; None: occlusion unknown) feed the person tracker of
+        ``people_first``. Raises
         ValueError on malformed or non-finite input.
         """
         cfg = self.config
@@ -254,7 +255,7 @@ class DeterministicPolicy:
         if detections is not None:
             self._previous_detections = as_points(detections)
         people = self._previous_detections
-        confirmed = self._track(robot, detections, confidences, time, footprint, outline_radius)
+        confirmed = self._track(robot, detections, confidences, time, footprint, outline_radius, view)
 
         ids = self.memory.assign_ids(np.concatenate([likely, undefined], axis=0))
         t_l = self._table(LIKELY, likely, ids[:len(likely)], robot[:2])
@@ -287,7 +288,7 @@ class DeterministicPolicy:
         return decision
 
     def _track(self, robot: np.ndarray, detections, confidences, time: Optional[float], footprint=None,
-               outline_radius=None) -> np.ndarray:
+               outline_radius=None, view=None) -> np.ndarray:
         """Update the person tracker with this decision's detections -> (P,) confirmed flags."""
         t = float(self._steps if time is None else time)
         self._steps += 1
@@ -297,7 +298,7 @@ class DeterministicPolicy:
         xy = as_points(detections)
         conf = np.ones(len(xy)) if confidences is None else np.asarray(confidences, dtype=float).reshape(-1)
         self._confidences = conf
-        return self.tracker.update(robot, xy, conf, t, footprint, outline_radius)
+        return self.tracker.update(robot, xy, conf, t, footprint, outline_radius, view)
 
     def _people_first_goal(self, robot: np.ndarray, confirmed: np.ndarray):
         """(person xy, goal) of the most confident detected, unconfirmed, not over-attempted person; else None.

@@ -245,7 +245,7 @@ class PolicyNode:
                 continue
             decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people, snap.people_confidence,
                                           rospy.get_time() - t0, footprint=snap.footprint(),
-                                          outline_radius=snap.outline_radius())
+                                          outline_radius=snap.outline_radius(), view=snap.view)
             if self.learned is not None:
                 goal, _ = self.learned.decide(robot, snap)
                 decision = replace(decision, goal=goal, target_kind=None, target_cluster=None, target_centroid=None,
