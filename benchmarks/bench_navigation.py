@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Benchmark of the global planner: A* vs Dijkstra on a 60 m x 60 m map at 0.05 m (1200 x 1200).
 
-Two maps, both with border walls, the robot radius 0.275 m inflation, a plan from one corner to
+Two maps, both with border walls, the planner's default inflation, a plan from one corner to
 the opposite one (about 80 m): ``hall`` (open floor with 150 seeded 1 m boxes, the airport kind of
 map) and ``rooms`` (six long walls with alternating openings, a worst case where both searches
 visit almost every cell). Each row times ``GlobalPlanner.plan`` (feasibility check + search +
 pruning); the map preparation (inflation, components, costs: once per map) is its own row.
-Prints a table and writes the ``## Navigation`` section of docs/BENCHMARKS.md (only that section).
+A replan round two people 1.5 m ahead of the robot (``plan_around``, what the executor does when
+blocked) is timed against the plan on the map alone, and against recomputing the inflation and
+costs of the whole map for it (the window it works in is the speed-up). Prints a table and writes the ``## Navigation`` section of docs/BENCHMARKS.md (only that section).
 
     .venv/bin/python benchmarks/bench_navigation.py [--repeats 5] [--no-write]
 """
@@ -24,8 +26,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
 from social_active_perception.io_utils import BENCHMARKS_HEADER, package_path, write_markdown_section
-from social_active_perception.navigation.grid import OccupancyGrid
-from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
+from social_active_perception.navigation.grid import OccupancyGrid, inflate
+from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig, cell_costs
 
 SECTION = "## Navigation"
 N = 1200
@@ -84,19 +86,55 @@ def run(repeats: int) -> List[Dict[str, object]]:
                 rows.append({"case": "%s, %s%s" % (kind, "A*" if alg == "astar" else "Dijkstra",
                                                    " + gradient" if weight else ""),
                              "ms": t, "expanded": out.expanded, "length": out.length,
-                             "ratio": "%.2fx" % (np.median(a[0]) / np.median(d[0])) if alg == "astar" else ""})
+                             "ratio": "%.2fx of Dijkstra" % (np.median(a[0]) / np.median(d[0])) if alg == "astar" else ""})
+    rows += replan_rows(repeats)
     return rows
+
+
+def _whole_map_costs(planner: GlobalPlanner, pts: np.ndarray) -> np.ndarray:
+    """What plan_around would cost without its window: inflation and costs of the whole map."""
+    cfg, grid = planner.config, planner.grid
+    rows, cols = grid.world_to_cell(pts)
+    marks = np.zeros(grid.shape, dtype=bool)
+    marks[rows, cols] = True
+    blocked = planner.nav.blocked | inflate(marks, cfg.scan_obstacle_radius, grid.resolution)
+    return cell_costs(blocked, grid.occupied_mask() | marks, grid.resolution, cfg.robot_radius,
+                      cfg.cost_weight, cfg.cost_distance)
+
+
+def replan_rows(repeats: int) -> List[Dict[str, object]]:
+    grid = make_map("hall")
+    planner = GlobalPlanner(grid, PlannerConfig())
+    start, goal = np.array(START), np.array([-19.0, -29.0])  # a 10 m leg along the bottom wall
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ring = 0.065 * np.column_stack([np.cos(a), np.sin(a)])
+    people = [start + [1.5, 0.15], start + [1.5, -0.15], start + [2.5, 0.8], start + [2.5, 0.5]]
+    pts = np.vstack([p + ring for p in people])
+    base, plain = time_ms(lambda: planner.plan(start, goal), repeats)
+    around, res = time_ms(lambda: planner.plan_around(start, goal, pts), repeats)
+    whole, _ = time_ms(lambda: _whole_map_costs(planner, pts), repeats)
+    assert plain.ok and res.ok, (plain.status, res.status)
+    return [
+        {"case": "hall, 10 m leg, A* + gradient on the map", "ms": base, "expanded": plain.expanded,
+         "length": plain.length, "ratio": ""},
+        {"case": "hall, same leg, plan_around two people (window)", "ms": around, "expanded": res.expanded,
+         "length": res.length, "ratio": "%.2fx of the map plan" % (np.median(around) / np.median(base))},
+        {"case": "hall, whole-map inflation + costs for the same points (no window)", "ms": whole, "expanded": "",
+         "length": "", "ratio": "window %.2fx" % (np.median(around) / np.median(whole + base))},
+    ]
 
 
 def render(rows: List[Dict[str, object]], repeats: int) -> str:
     lines = [SECTION, "",
              "`benchmarks/bench_navigation.py`: `GlobalPlanner.plan` (goal check + search + line-of-sight "
-             "pruning) on a 60 x 60 m map at 0.05 m (1200 x 1200 cells), robot radius 0.275 m, corner to "
+             "pruning) on a 60 x 60 m map at 0.05 m (1200 x 1200 cells), inflation %.3f m, corner to "
              "corner (-29, -29) -> (29, 29). `hall`: open floor with 150 boxes of 1 m; `rooms`: six long "
              "walls with alternating openings (worst case). A* and Dijkstra return the same cost (checked). "
-             "%d runs per row, %s, Python %s, %s." % (repeats, platform.machine(), platform.python_version(),
-                                                    time.strftime("%Y-%m-%d")), "",
-             "| case | median ms | p90 ms | expanded cells | path m | time A* / Dijkstra |",
+             "The last three rows: a replan round two people 1.5 and 2.5 m ahead (`plan_around`), against the "
+             "map plan of the same leg and against recomputing the whole map's inflation and costs for them. "
+             "%d runs per row, %s, Python %s, %s." % (PlannerConfig().robot_radius, repeats, platform.machine(),
+                                                    platform.python_version(), time.strftime("%Y-%m-%d")), "",
+             "| case | median ms | p90 ms | expanded cells | path m | time ratio |",
              "|---|---:|---:|---:|---:|---:|"]
     for r in rows:
         t = np.asarray(r["ms"])
