@@ -34,6 +34,13 @@ presets:
     scan_distance: 1.0
     feasible_goals: true
     people_first: true
+  social_confirm_auto:        # social_confirm with few people, social_confirm_view in a crowd (crowd_size)
+    approach_distance: 3.6
+    scan_distance: 1.0
+    feasible_goals: true
+    people_first: true
+    people_first_scenarios: DANGER,DISCOVER
+    people_first_mode: crowd
 
 # DANGER (find people in the least time) or DISCOVER (find as many as possible), 5.6.1.
 scenario: DISCOVER
@@ -106,7 +113,9 @@ people_first_attempts: 2            # approaches per person before it is left to
 people_first_min_confidence: 0.7    # only detections this confident now (= confirmation median) are approached
 people_view_change: 0.785398163397  # rad (45 deg): preferred change of viewing direction for the approach
 people_pass_clearance: 0.0          # m, >0: the approach's goal must be reachable without passing a detected person this close (off: measured worse)
-people_first_mode: single           # single: approach one person; view: hop view_step to see most of them again
+people_first_mode: single           # single: approach one person; view: hop view_step to see most of them again; crowd: below
+crowd_size: 6                       # mode crowd: view with >= this many unconfirmed people detected, else ...
+single_scenarios: DANGER            # ... single in these scenarios (comma separated), the thesis' choice in the others
 view_step: 1.0                      # m, hop length of people_first_mode view (>= the tracked rule's 0.5 m baseline)
 view_range: 6.0                     # m, people farther than this from a candidate pose do not count as seen
 view_half_fov: 1.75                 # rad, half field of view counted (TIAGo laser: +-1.80 rad)

@@ -263,6 +263,29 @@ def test_people_first_view_hops_to_the_pose_that_sees_most_unconfirmed_people():
         replace(cfg, people_first_mode="sweep")
 
 
+def test_people_first_crowd_mode_hops_in_a_crowd_and_approaches_one_person_otherwise():
+    likely, undefined = _scene()
+    cfg = replace(PRESETS["social_confirm_auto"], feasible_goals=False, crowd_size=3)
+    assert cfg.people_first_mode == "crowd" and cfg.people_first_active
+    robot = np.array([0.0, 0.0, 0.0])
+    crowd = np.array([[3.0, 0.0], [3.0, 1.5], [4.0, -1.0]])
+    few = crowd[:2]
+    for scenario in ("DANGER", "DISCOVER"):  # a crowd: the re-viewing hop in both scenarios
+        d = DeterministicPolicy(scenario, cfg).decide(robot, likely, undefined, crowd, [0.9] * 3, 0.0)
+        assert d.fallback == "people_first" and float(np.hypot(*d.goal[:2])) == pytest.approx(cfg.view_step)
+    # few people: DANGER approaches one of them (people_approach_distance), DISCOVER keeps the thesis choice
+    d = DeterministicPolicy("DANGER", cfg).decide(robot, likely, undefined, few, [0.9] * 2, 0.0)
+    assert d.fallback == "people_first"
+    assert float(np.hypot(*(d.goal[:2] - d.target_centroid))) == pytest.approx(cfg.people_approach_distance)
+    d = DeterministicPolicy("DISCOVER", cfg).decide(robot, likely, undefined, few, [0.9] * 2, 0.0)
+    assert d.target_kind != "PERSON" and d.fallback != "people_first"
+    # low-confidence detections do not make a crowd
+    d = DeterministicPolicy("DISCOVER", cfg).decide(robot, likely, undefined, crowd, [0.9, 0.9, 0.5], 0.0)
+    assert d.fallback != "people_first"
+    with pytest.raises(ValueError):
+        replace(cfg, crowd_size=0)
+
+
 # ---------------------------------------------------------------- leg-footprint veto and field-of-view margin
 VETO = replace(PLAIN, min_footprint_share=0.34, min_footprint_rms=0.03, max_footprint_rms=0.045)
 # three viewpoints 0.6 m apart, all looking at PERSON (3, 0) from the -x side

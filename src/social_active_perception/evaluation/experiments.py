@@ -519,6 +519,9 @@ PRESET_NOTES: Dict[str, str] = {
                       "approached first (not thesis: DANGER works on the people it has seen)",
     "social_confirm_view": "= social, and in both scenarios, while detected people are unconfirmed, a hop of 1 m to "
                            "the feasible pose that sees most of them again (not thesis: for crowds)",
+    "social_confirm_auto": "= social_confirm while fewer than 6 detected people are unconfirmed, social_confirm_view "
+                           "(both scenarios) from 6 on (not thesis: one person at a time, or the re-viewing hop in a "
+                           "crowd)",
 }
 """One line per policy preset for the report (what it changes)."""
 

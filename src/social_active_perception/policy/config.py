@@ -62,6 +62,8 @@ class PolicyConfig:
     people_view_change: float = 0.785398163397
     people_pass_clearance: float = 0.0
     people_first_mode: str = "single"
+    crowd_size: int = 6
+    single_scenarios: str = "DANGER"
     view_step: float = 1.0
     view_range: float = 6.0
     view_half_fov: float = 1.75
@@ -88,8 +90,10 @@ class PolicyConfig:
                      "people_approach_distance", "people_view_change", "people_pass_clearance"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
-        if self.people_first_mode not in ("single", "view"):
-            raise ValueError("people_first_mode must be single or view, got %r" % (self.people_first_mode,))
+        if self.people_first_mode not in PEOPLE_FIRST_MODES:
+            raise ValueError("people_first_mode must be one of %s, got %r" % (PEOPLE_FIRST_MODES, self.people_first_mode))
+        if int(self.crowd_size) != self.crowd_size or self.crowd_size < 1:
+            raise ValueError("crowd_size must be an integer >= 1, got %r" % (self.crowd_size,))
         for name in ("view_step", "view_range", "view_half_fov"):
             if not getattr(self, name) > 0:
                 raise ValueError("%s must be > 0" % name)
@@ -112,6 +116,8 @@ class PolicyConfig:
         return asdict(self)
 
 
+PEOPLE_FIRST_MODES = ("single", "view", "crowd")
+
 PRESET_OVERRIDES: Dict[str, Dict[str, Any]] = {
     # Worked examples of thesis 5.6.3: approach to 1.2 m, random step 0.5 m (the field defaults).
     "thesis_examples": {"approach_distance": 1.2, "scan_distance": 0.5, "feasible_goals": False},
@@ -129,6 +135,10 @@ PRESET_OVERRIDES: Dict[str, Dict[str, Any]] = {
                             "people_first_mode": "view"},
     # social plus, in DANGER, first approaching detected people not yet confirmed (policy/confirmation.py).
     "social_confirm": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True, "people_first": True},
+    # social_confirm with few people, social_confirm_view in a crowd (>= crowd_size unconfirmed people detected).
+    "social_confirm_auto": {"approach_distance": 3.6, "scan_distance": 1.0, "feasible_goals": True,
+                            "people_first": True, "people_first_scenarios": "DANGER,DISCOVER",
+                            "people_first_mode": "crowd"},
 }
 """What each named preset sets on top of the shared constants (config/policy.yaml ``presets``)."""
 

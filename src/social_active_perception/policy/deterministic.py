@@ -303,7 +303,9 @@ class DeterministicPolicy:
     def _people_first_goal(self, robot: np.ndarray, confirmed: np.ndarray):
         """(person xy, goal) of the most confident detected, unconfirmed, not over-attempted person; else None.
 
-        ``people_first_mode`` "view": (centroid of the people counted, goal) of :meth:`_view_goal`."""
+        ``people_first_mode`` "view": (centroid of the people counted, goal) of :meth:`_view_goal`;
+        "crowd": that with at least ``crowd_size`` such people, else one person in the
+        ``single_scenarios`` and None (the thesis' choice) in the others."""
         cfg = self.config
         tracks = self.tracker.last_assignment
         if len(confirmed) == 0 or len(tracks) != len(confirmed):
@@ -312,6 +314,11 @@ class DeterministicPolicy:
         conf = self._confidences if len(self._confidences) == len(people) else np.ones(len(people))
         if cfg.people_first_mode == "view":
             return self._view_goal(robot, people, conf, confirmed, tracks)
+        if cfg.people_first_mode == "crowd":
+            if self._wanted(conf, confirmed, tracks).sum() >= cfg.crowd_size:
+                return self._view_goal(robot, people, conf, confirmed, tracks)
+            if cfg.scenario not in [x.strip().upper() for x in cfg.single_scenarios.split(",")]:
+                return None
         dist = np.hypot(people[:, 0] - robot[0], people[:, 1] - robot[1])
         order = np.lexsort((dist, -conf))  # most confident first, then nearest
         for i in order.tolist():
@@ -330,6 +337,14 @@ class DeterministicPolicy:
                 return target.copy(), goal
         return None
 
+    def _wanted(self, conf: np.ndarray, confirmed: np.ndarray, tracks: np.ndarray) -> np.ndarray:
+        """(P,) the detected people people_first works on: unconfirmed, confidence >=
+        ``people_first_min_confidence``, fewer than ``people_first_attempts`` attempts."""
+        cfg = self.config
+        return np.array([not confirmed[i] and conf[i] >= cfg.people_first_min_confidence
+                         and self._attempts.get(int(tracks[i]), 0) < cfg.people_first_attempts
+                         for i in range(len(conf))], dtype=bool)
+
     def _view_goal(self, robot: np.ndarray, people: np.ndarray, conf: np.ndarray, confirmed: np.ndarray,
                    tracks: np.ndarray):
         """A hop of ``view_step`` m to the feasible pose that sees the most unconfirmed people again.
@@ -341,9 +356,7 @@ class DeterministicPolicy:
         no candidate sees anybody.
         """
         cfg = self.config
-        want = np.array([not confirmed[i] and conf[i] >= cfg.people_first_min_confidence
-                         and self._attempts.get(int(tracks[i]), 0) < cfg.people_first_attempts
-                         for i in range(len(people))], dtype=bool)
+        want = self._wanted(conf, confirmed, tracks)
         if not want.any():
             return None
         targets = people[want]
