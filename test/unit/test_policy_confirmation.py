@@ -32,6 +32,15 @@ def test_thesis_rule_confirms_every_detection_at_once():
     assert t.tracks[0].confirmed_at == 0
 
 
+def test_thesis_rule_has_no_field_of_view_margin():
+    # Eq 6.2 counts any detection >= the threshold, also one at the edge of the field of view
+    # (the margin of the tracked rule must not leak into it through the shared defaults)
+    edge = np.array([[3.0 * math.cos(1.75), 3.0 * math.sin(1.75)]])  # 1.75 rad off the heading, inside +-1.804
+    assert THESIS.fov_margin > 0  # the dataclass default, meant for the tracked rule
+    assert PersonTracker(THESIS).update([0, 0, 0], edge, [0.4], 0.0).tolist() == [True]
+    assert PersonTracker(ConfirmationConfig(rule="any", fov_margin=0.5)).update([0, 0, 0], edge, [0.4], 0.0).tolist() == [True]
+
+
 def test_tracked_rule_needs_a_second_viewpoint():
     t = PersonTracker(TRACKED)
     assert t.update([0, 0, 0], PERSON, [0.9], 0.0).tolist() == [False]  # one window

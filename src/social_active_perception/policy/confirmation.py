@@ -253,7 +253,7 @@ class PersonTracker:
         k = self.n_snapshots
         self.n_snapshots += 1
         central = np.ones(len(xy), dtype=bool)
-        if cfg.fov_margin > 0 and len(xy):
+        if cfg.rule == "tracked" and cfg.fov_margin > 0 and len(xy):  # the thesis rule has no margin
             inner = replace(cfg, half_fov=max(0.0, cfg.half_fov - cfg.fov_margin), view_range=float("inf"))
             central = in_field_of_view(robot, xy, inner)
         assigned = np.full(len(xy), -1, dtype=np.int64)
