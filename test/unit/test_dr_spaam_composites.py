@@ -130,3 +130,23 @@ def test_real_split_is_disjoint_and_the_tune_protocol_is_labelled(shared_data):
     assert all(len(g) == 0 for s in sets["negative"] for g in s.gts)
     for s in sets["composite"]:  # composites are made only of held-out data
         assert "positive_6" in s.name or "positive_7" in s.name or s.name.endswith(":")
+
+
+def test_farther_keeps_the_outline_seen_from_k_times_the_range():
+    """A person cut at 2 m and moved to 4 m looks like the person ray-cast at 4 m (same outline, half the beams)."""
+    near = cp.cut_people(_source(), A, 0.03, 11.0, LEGS)[0]
+    far = cp.farther(near, 2)
+    legs4 = LEGS + np.array([2.0, 0.0])
+    truth = cp.cut_people(wall_and_circles_ranges(A, 9.0, [(x, y, 0.06) for x, y in legs4]), A, 0.03, 11.0, legs4)[0]
+    np.testing.assert_allclose(far.center, [4.0, 0.0])
+    assert abs(far.n_points - truth.n_points) <= 2  # about half the beams of the near cut
+    assert far.n_points <= near.n_points // 2 + 1
+    # the same depth profile: each kept beam is 2 m farther than its near beam
+    assert np.nanmin(far.ranges[np.isfinite(far.ranges)]) == pytest.approx(np.nanmin(near.ranges[np.isfinite(near.ranges)]) + 2.0, abs=0.02)
+    # centred on the same bearing, and pasteable
+    mid = far.first_beam + 0.5 * (far.ranges.size - 1)
+    assert abs(mid - (near.first_beam + 0.5 * (near.ranges.size - 1))) <= 0.5
+    assert cp.paste(wall_and_circles_ranges(A, 9.0, []), A, 0.03, 11.0, far, 50) is not None
+    assert cp.farther(near, 1) is near
+    with pytest.raises(ValueError):
+        cp.farther(near, 0)

@@ -114,12 +114,8 @@ def farther(cut: PersonCut, k: int, phase: int = 0) -> PersonCut:
         b = np.arctan2(p[:, 1], p[:, 0])
         return p + shift * np.stack([np.cos(b), np.sin(b)], axis=1)
 
-    # the first kept beam points where the cut's beam first + phase pointed; at k times the range the
-    # person spans 1/k of the beams, centred on the same bearing
-    first = cut.first_beam + (int(phase) % k) + (cut.ranges.size - sel.size * k) // 2
-    centre_beam = cut.first_beam + 0.5 * (cut.ranges.size - 1)
-    first = int(round(centre_beam - 0.5 * (sel.size - 1)))
-    del centre_beam
+    # at k times the range the person spans 1/k of the beams, centred on the same bearing
+    first = int(round(cut.first_beam + 0.5 * (cut.ranges.size - 1) - 0.5 * (sel.size - 1)))
     return PersonCut(first, sel + shift, out(cut.center[None])[0], out(cut.legs), cut.increment,
                      cut.source + "@x%d" % k)
 
