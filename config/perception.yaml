@@ -9,7 +9,7 @@ default: dr_spaam            # the pipeline the nodes and commands use when none
 defaults:
   classifier: denoised       # leg classifier preset (leg_classifier.PRESETS): LIKELY / UNDEFINED points, fusion, hybrid input
   conf_thresh: 0.35          # thesis: published people need this confidence
-  output: detections         # detections (per scan) | tracks (tracker output; needs tracker/enabled)
+  output: detections         # detections (per scan) | tracks (tracker output) | fused (per-scan detections, confidence averaged with their track's); the last two need tracker/enabled
   detector:
     kind: dr_spaam           # dr_spaam (network checkpoint, DR-SPAAM or DROW3) | geometric | template (LIKELY groups) | leg_pairs (paired LIKELY legs) | none
     checkpoint: models/dr_spaam_w0125_s4.safetensors   # relative to the package root (kind dr_spaam)

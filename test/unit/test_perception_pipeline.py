@@ -139,3 +139,17 @@ def test_bad_scans_give_empty_outputs_with_a_reason():
 def test_missing_checkpoint_is_a_configuration_error():
     with pytest.raises(PipelineConfigError, match="detector/checkpoint"):
         PerceptionPipeline.from_config("dr_spaam", overrides={"detector": {"checkpoint": "models/none.safetensors"}})
+
+
+def test_fused_output_keeps_every_detection_and_averages_with_its_track():
+    det = Fixed([[2.0, 0.0], [3.0, 1.0]], [0.9, 0.1])  # the second is below the tracker's birth confidence
+    fused = PerceptionPipeline.from_config("dr_spaam+fuse", detector=det)
+    tracked = PerceptionPipeline.from_config("dr_spaam+track", detector=Fixed(det.xy, det.conf))
+    r = wall_and_circles_ranges(A, 5.0, LEGS)
+    for k in range(5):  # a steady detection: its track's confidence rises above the detector's
+        res = fused.process(r, A, 0.05, 25.0, stamp=0.1 * k, laser_pose=np.zeros(3))
+        trk = tracked.process(r, A, 0.05, 25.0, stamp=0.1 * k, laser_pose=np.zeros(3))
+    assert len(res.candidates_conf) == 2 and len(trk.candidates_conf) == 1  # tracks drop the unborn one
+    t = trk.candidates_conf[0]
+    np.testing.assert_allclose(res.candidates_conf, [0.5 * (0.9 + t), 0.1])
+    np.testing.assert_array_equal(res.candidates_xy, det.xy)

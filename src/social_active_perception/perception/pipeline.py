@@ -27,7 +27,8 @@ in ``map`` (m, rad). Times in s.
 Named pipelines besides the YAML entries (any leg classifier preset ``<p>``): ``hybrid_<p>`` (the
 network on ``scan_likely`` of ``<p>``), ``gated_<p>`` / ``veto_<p>`` (the network on the raw scan,
 late fusion with ``<p>``), ``template_<p>`` (the LIKELY groups of ``<p>`` alone). Any name may end in
-modifiers: ``+static`` (static scene on), ``+map`` (map prior on), ``+track`` (tracker on, output =
+modifiers: ``+static`` (static scene on), ``+map`` (map prior on), ``+fuse`` (tracker on, every detection's
+confidence averaged with its track's), ``+track`` (tracker on, output =
 tracks), e.g. ``dr_spaam+static``.
 """
 from __future__ import annotations
@@ -52,13 +53,14 @@ DEFAULT_CONFIG_PATH = package_path("config", "perception.yaml")
 DETECTOR_KINDS = ("dr_spaam", "geometric", "template", "leg_pairs", "none")
 DETECTOR_INPUTS = ("raw", "likely")
 FUSION_KINDS = ("none", "gate", "veto")
-OUTPUTS = ("detections", "tracks")
+OUTPUTS = ("detections", "tracks", "fused")
 COMPOSED_KINDS = ("hybrid", "gated", "veto", "template")
 """Prefixes of the pipelines built for any leg classifier preset (``<kind>_<preset>``)."""
 MODIFIERS: Dict[str, Dict[str, Any]] = {
     "static": {"static_scene": {"enabled": True}},
     "map": {"map_prior": {"enabled": True}},
     "track": {"tracker": {"enabled": True}, "output": "tracks"},
+    "fuse": {"tracker": {"enabled": True}, "output": "fused"},
 }
 """``<name>+<modifier>``: the overrides each modifier adds (applied in the order written)."""
 
@@ -170,8 +172,8 @@ class PipelineConfig:
             bad("conf_thresh", "must be in [0, 1], got %r" % self.conf_thresh)
         if self.output not in OUTPUTS:
             bad("output", "must be one of %s, got %r" % (OUTPUTS, self.output))
-        if self.output == "tracks" and not self.tracker.get("enabled"):
-            bad("output", "tracks needs tracker/enabled: true")
+        if self.output in ("tracks", "fused") and not self.tracker.get("enabled"):
+            bad("output", "%s needs tracker/enabled: true" % self.output)
         kind = self.detector.get("kind", "dr_spaam")
         if kind not in DETECTOR_KINDS:
             bad("detector/kind", "must be one of %s, got %r" % (DETECTOR_KINDS, kind))
@@ -455,11 +457,13 @@ class PerceptionPipeline:
                                          scan=(r, a, range_min, range_max))
             if cfg.output == "tracks":
                 cand_xy, cand_conf, moving = self._track_output(tracks)
-            else:  # each detection takes the moving flag of the track it was associated with
+            else:  # each detection takes the moving flag (and for "fused" the confidence) of its track
                 det = np.asarray(tracks.detected, dtype=bool)
                 idx = np.asarray(tracks.detection_index)[det]
-                moving[idx[(idx >= 0) & (idx < len(moving))]] = np.asarray(tracks.moving, dtype=bool)[det][
-                    (idx >= 0) & (idx < len(moving))]
+                ok = (idx >= 0) & (idx < len(moving))
+                moving[idx[ok]] = np.asarray(tracks.moving, dtype=bool)[det][ok]
+                if cfg.output == "fused":
+                    cand_conf = self._fused_confidence(conf, idx[ok], np.asarray(tracks.confidence)[det][ok])
         keep = cand_conf >= cfg.conf_thresh
         ms["post"] = 1e3 * (time.perf_counter() - t0)
         for k, v in ms.items():
@@ -524,6 +528,14 @@ class PerceptionPipeline:
         hit = np.zeros(rr.shape, dtype=bool)
         hit[inside] = occ[rr[inside], cc[inside]]
         return hit.sum(axis=1) / float(disc.sum())
+
+    @staticmethod
+    def _fused_confidence(conf: np.ndarray, det_index: np.ndarray, track_conf: np.ndarray) -> np.ndarray:
+        """``output: fused``: every per-scan detection stays (so the tracker costs no recall), its
+        confidence the mean of its own and its track's (a detection no track took keeps its own)."""
+        out = np.asarray(conf, dtype=np.float64).copy()
+        out[det_index] = 0.5 * (out[det_index] + np.asarray(track_conf, dtype=np.float64))
+        return out
 
     @staticmethod
     def _track_output(tracks: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
