@@ -10,7 +10,20 @@ every scan while anybody listens:
 - ``detections`` (social_active_perception/DetectedPeople): header = the scan's header, one pose per
   person in the scan frame (identity orientation), confidences >= the pipeline's ``conf_thresh``;
 - ``dr_spaam_detections`` (geometry_msgs/PoseArray), same poses;
-- ``dr_spaam_rviz`` (visualization_msgs/Marker LINE_LIST): a circle of 0.2 m per detection.
+- ``dr_spaam_rviz`` (visualization_msgs/Marker LINE_LIST): a circle of 0.2 m per detection;
+
+and, when the pipeline has the tracker (a ``+track`` pipeline, or ``~tracker: true``):
+
+- ``people_tracked`` (social_active_perception/TrackedPeople, :func:`.people_msgs.tracks_to_msg`):
+  header.stamp = the scan's stamp, header.frame_id = ``~fixed_frame``; per live track with confidence
+  >= ``~tracked_min_confidence``: id (kept while the track lives), position and velocity (m, m/s) in the
+  fixed frame, confidence, age, hits, moving, detected, time since detection. The shape leg_tracker's
+  and SPENCER's users consume (README "People detection on bags"); published for every scan the tracker
+  ran on (also with no track: an empty list), nothing for a scan without the fixed-frame pose;
+- ``people_tracked_rviz`` (visualization_msgs/MarkerArray, :func:`.people_msgs.people_markers`):
+  a cylinder, id text and velocity arrow per published track, in the fixed frame.
+
+A pipeline without the tracker says so once at start-up and advertises neither topic.
 
 A scan the pipeline cannot use (bad geometry, empty, every range inf/NaN/0, ranges of the wrong
 length) gives *empty* outputs with the scan's header and a throttled warning; the node never dies on
@@ -18,8 +31,9 @@ one. Nothing is computed while nobody subscribes to any output.
 
 Stages with time (static scene, tracker) need the laser pose in ``~fixed_frame`` (odom): looked up in
 tf at the scan stamp (waiting up to ``~tf_timeout`` s; no fall-back to the latest transform, which
-would smear a moving robot's scene). Without it the scan's detections go out without those stages
-(a throttled warning). The map prior needs ``map`` (OccupancyGrid, latched) and tf ``~map_frame`` <-
+would smear a moving robot's scene). Without it (tf missing or later than ``~tf_timeout``) the scan's
+detections go out without those stages, the tracker is not updated by that scan and nothing goes to
+``people_tracked`` (a throttled warning; tracks survive gaps up to the tracker's ``max_time_gap``). The map prior needs ``map`` (OccupancyGrid, latched) and tf ``~map_frame`` <-
 scan frame; without them it does nothing.
 
 Private parameters (defaults: ``config/perception.yaml``):
@@ -30,6 +44,8 @@ Private parameters (defaults: ``config/perception.yaml``):
   ~classifier (str, a leg classifier preset), ~stride (int), ~nms_radius (float m), ~veto_preset
   (str: fusion veto with that classifier preset, "" = the pipeline's fusion), ~veto_extent (float m),
   ~static_scene (bool) and ~static_scene_<key> (config/perception.yaml ``static_scene``), ~tracker (bool);
+  ~tracked_min_confidence (float in [0, 1], default: the pipeline's ``conf_thresh``): tracks below it are
+  left out of ``people_tracked`` (0 = every live track);
   ~max_beams (int, 4096): a scan with more beams gives empty outputs and the warning "scan has N beams >
   max_beams M: skipped" (bounded work per scan). A bad value, a config file or checkpoint that does not
   load ends the node with one line naming it (exit 2); warnings are throttled per fault kind (FaultLog).
@@ -45,9 +61,9 @@ import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseArray
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from sensor_msgs.msg import LaserScan
-from visualization_msgs.msg import Marker
+from visualization_msgs.msg import Marker, MarkerArray
 
-from social_active_perception.msg import DetectedPeople
+from social_active_perception.msg import DetectedPeople, TrackedPeople
 from social_active_perception.perception.dr_spaam.cutouts import MAX_BEAMS, check_scan_size
 from social_active_perception.perception.pipeline import (
     DEFAULT_CONFIG_PATH,
@@ -57,6 +73,7 @@ from social_active_perception.perception.pipeline import (
 from social_active_perception.ros.grid_msgs import GridMsgError, grid_from_msg
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
 from social_active_perception.ros.params import ParamReader, build_node
+from social_active_perception.ros.people_msgs import people_markers, tracks_to_msg
 from social_active_perception.ros.pipeline_params import laser_pose_from_transform, node_overrides
 from social_active_perception.ros.throttle import FaultLog, fault_kind
 
@@ -115,6 +132,7 @@ class DrSpaamNode:
         self.fixed_frame = params.get_str("fixed_frame", "odom", nonempty=True).strip().lstrip("/")
         self.map_frame = params.get_str("map_frame", "map", nonempty=True).strip().lstrip("/")
         self.tf_timeout = params.get_float("tf_timeout", 0.1, ge=0)
+        self.tracked_min_confidence = params.get_float("tracked_min_confidence", config.conf_thresh, ge=0, le=1)
         self.faults = FaultLog(period=10.0, prefix=rospy.get_name() + ": ")
         self.use_map = bool(config.map_prior.get("enabled"))
         self.tf_buffer: Optional[tf2_ros.Buffer] = None
@@ -128,6 +146,14 @@ class DrSpaamNode:
         self.pub_det = rospy.Publisher("detections", DetectedPeople, queue_size=1)
         self.pub_arr = rospy.Publisher("dr_spaam_detections", PoseArray, queue_size=1)
         self.pub_rviz = rospy.Publisher("dr_spaam_rviz", Marker, queue_size=1)
+        self.pub_tracked: Optional[rospy.Publisher] = None
+        self.pub_tracked_rviz: Optional[rospy.Publisher] = None
+        if self.pipeline.tracker is not None:
+            self.pub_tracked = rospy.Publisher("people_tracked", TrackedPeople, queue_size=1)
+            self.pub_tracked_rviz = rospy.Publisher("people_tracked_rviz", MarkerArray, queue_size=1)
+        else:
+            rospy.loginfo("%s: pipeline %s has no tracker: people_tracked is not published (use a +track pipeline "
+                          "or ~tracker: true)", rospy.get_name(), config.name)
         if self.use_map:
             rospy.Subscriber("map", OccupancyGridMsg, self.on_map, queue_size=1)
         self.sub = rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=2**22)
@@ -184,24 +210,43 @@ class DrSpaamNode:
         self._last_stamp = stamp
         pose = self._pose(self.fixed_frame, msg) if self.pipeline.needs_pose else None
         map_pose = self._pose(self.map_frame, msg) if self.use_map else None
+        tracker = self.pipeline.tracker
+        if tracker is not None and pose is None:
+            # without the fixed-frame pose the tracker would take the laser frame for the fixed one:
+            # this scan skips it (its detections are published untracked)
+            self.pipeline.tracker = None
         try:
             res = self.pipeline.process(scan.ranges, scan.angles, scan.range_min, scan.range_max, stamp,
                                         pose, map_pose, points=False)
         except Exception as e:  # a bad scan must never kill the node
             return empty[0], empty[1], "pipeline error: %s" % e
+        finally:
+            self.pipeline.tracker = tracker
         self.last = res
         return res.people_xy, res.people_conf, res.error
 
+    def _publish_tracks(self, msg: LaserScan) -> None:
+        """``people_tracked`` (+ markers) of the scan just processed, when the tracker ran on it."""
+        tracks = None if self.last is None else self.last.tracks
+        if tracks is None or self.pub_tracked is None or self.pub_tracked_rviz is None:
+            return
+        out = tracks_to_msg(tracks, msg.header, frame="fixed", fixed_frame_id=self.fixed_frame,
+                            min_confidence=self.tracked_min_confidence)
+        self.pub_tracked.publish(out)
+        if self.pub_tracked_rviz.get_num_connections():
+            self.pub_tracked_rviz.publish(people_markers(out, threshold=self.pipeline.config.conf_thresh))
+
     def on_scan(self, msg: LaserScan) -> None:
-        pubs = (self.pub_det, self.pub_arr, self.pub_rviz)
+        pubs = [p for p in (self.pub_det, self.pub_arr, self.pub_rviz, self.pub_tracked, self.pub_tracked_rviz) if p]
         if not any(p.get_num_connections() for p in pubs):
             return  # nobody listens
         xy, conf, reason = self.detect(msg)
         if reason:
             self._warn(reason)
         moving = None
-        if self.pipeline.tracker is not None and self.last is not None:
+        if self.last is not None and self.last.tracks is not None:  # the tracker ran on this scan
             moving = self.last.people_moving
+        self._publish_tracks(msg)
         det, arr, mk = detections_to_msgs(msg.header, xy, conf, moving)
         self.pub_det.publish(det)
         self.pub_arr.publish(arr)
