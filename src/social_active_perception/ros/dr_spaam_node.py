@@ -230,6 +230,8 @@ class DrSpaamNode:
         tracks = None if self.last is None else self.last.tracks
         if tracks is None or self.pub_tracked is None or self.pub_tracked_rviz is None:
             return
+        if not (self.pub_tracked.get_num_connections() or self.pub_tracked_rviz.get_num_connections()):
+            return  # only the detections are listened to (the tracker still ran: its state stays current)
         out = tracks_to_msg(tracks, msg.header, frame="fixed", fixed_frame_id=self.fixed_frame,
                             min_confidence=self.tracked_min_confidence)
         self.pub_tracked.publish(out)
