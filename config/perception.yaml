@@ -5,7 +5,7 @@
 # A pipeline = `defaults` below, then the keys of its entry under `pipelines` (nested keys merge).
 # Besides these names, `hybrid_<preset>`, `gated_<preset>`, `veto_<preset>` and `template_<preset>` are
 # built for any leg classifier preset (thesis | adaptive | denoised | approach), see pipeline.py.
-default: dr_spaam            # the pipeline the nodes and commands use when none is named
+default: recommended         # the pipeline the nodes and commands use when none is named (issue 15: chosen on the tune sets, docs/RESULTS.md)
 defaults:
   classifier: denoised       # leg classifier preset (leg_classifier.PRESETS): LIKELY / UNDEFINED points, fusion, hybrid input
   conf_thresh: 0.35          # thesis: published people need this confidence
@@ -36,7 +36,15 @@ defaults:
   tracker:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
-  dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4)
+  recommended:                # issue 15: DROW3 x0.125 s4 trained with real composites + generated rooms, its detections' confidences
+                              # fused with the tracker's; threshold chosen on the tune sets (tools/choose_threshold.py, docs/RESULTS.md)
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+    tracker: {enabled: true}
+    output: fused
+    conf_thresh: 0.75
+  drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+  dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4; the simulator-trained checkpoint)
   drow3:                     # the same with the DROW3 checkpoint (no memory)
     detector: {checkpoint: models/drow3_w0125_s4.safetensors}
   thesis:                    # the thesis' "pre-processing + DR-SPAAM": the network on scan_likely of the thesis classifier
