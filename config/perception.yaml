@@ -36,12 +36,11 @@ defaults:
   tracker:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
-  recommended:                # issue 15: DROW3 x0.125 s4 trained with real composites + generated rooms, its detections' confidences
-                              # fused with the tracker's; threshold chosen on the tune sets (tools/choose_threshold.py, docs/RESULTS.md)
-    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
-    tracker: {enabled: true}
-    output: fused
-    conf_thresh: 0.75
+  recommended:                # issue 15's choice (tune sets only): the real-data network, confidences fused with the tracker's
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms (models/README.md)
+    tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
+    output: fused             # per-scan detections, confidence = mean of the detector's and the track's
+    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
   drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")
     detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
   dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4; the simulator-trained checkpoint)
