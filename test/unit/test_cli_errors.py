@@ -124,7 +124,11 @@ def test_evaluate_detector_bad_inputs(files, capsys):
     _fails(ev, [files["bag"]] + gt[:4] + ["--pipeline", "dr_spaam", "--checkpoint", files["garbage.pt"]], capsys,
            "--checkpoint")
     _fails(ev, [files["bag"]] + gt + ["--json", os.path.join(files["a_file"], "r.json")], capsys, "--json")
-    _fails(ev, ["--models", files["garbage.pt"], "--no-real"], capsys, "--models", "garbage.pt")
+    _fails(ev, ["--checkpoint", files["garbage.pt"]], capsys, "--checkpoint", "garbage.pt")  # the full report
+    _fails(ev, ["--ablation", files["garbage.pt"]], capsys, "--ablation", "LABEL=PATH")
+    _fails(ev, ["--ablation", "e0=" + files["missing"]], capsys, "--ablation", "no such checkpoint")
+    _fails(ev, ["--pipelines", "no_such_pipeline"], capsys, "--pipeline", "no_such_pipeline")
+    _fails(ev, ["--json", os.path.join(files["a_file"], "r.json")], capsys, "--json")
 
 
 def test_other_commands_check_their_inputs_first(files, capsys):

@@ -1,9 +1,14 @@
 """``evaluate_detector`` and ``detect_bag``: offline detector commands (no ROS master, rosbags).
 
-``evaluate_detector`` without a bag runs the full protocol of :mod:`.evaluation` for every shipped
-checkpoint (``models/*.safetensors``) and rewrites the ``## Detection`` section of docs/RESULTS.md (other
-sections are kept) plus the PR curves in docs/img/detection_pr_real.png. With a bag it scores one
-pipeline on that bag and prints the numbers (``--json`` / ``--png`` to save them).
+``evaluate_detector`` without a bag runs the detection report of :mod:`.report` (the ONE perception
+pipeline: real evaluation bag whole / annotated span beside the geometric floor, held-out simulated
+worlds, leg-like clutter on generated test worlds, the real tune composites, an ``--ablation`` table of
+checkpoints; outputs cached per pipeline / checkpoint content / data under ``runs/detection_cache``) and
+rewrites the ``## Detection`` section of docs/RESULTS.md (other sections are kept), its numbers
+(docs/results/detection.json) and the real-span PR curves (docs/img/detection_pr_real.png); ``--quick``
+or ``--bag`` (a smoke test on another bag) only print unless ``--results`` is given. With a bag as first
+argument it scores one pipeline on that bag and prints the numbers (``--json`` / ``--png`` to save them).
+``--tune``: the real tune protocol; ``--variants``: real-bag AP of unshipped checkpoints.
 
 ``detect_bag BAG --scan-topic T --pipeline P --out FILE.jsonl`` writes one JSON line per scan:
 ``{"stamp": <header stamp, s>, "frame_id": ..., "detections": [[x, y, confidence], ...]}``
@@ -24,7 +29,7 @@ import os
 import shlex
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -34,7 +39,7 @@ from social_active_perception.io_utils import atomic_write_text, package_path, r
 from social_active_perception.perception import leg_classifier as lc
 from social_active_perception.perception.pipeline import PerceptionPipeline, pipeline_names
 
-from . import data, evaluation, metrics, sim_scans
+from . import data, evaluation, metrics
 from .detector import Detector
 
 DEFAULT_CHECKPOINT = "models/dr_spaam_w0125_s4.safetensors"
@@ -172,202 +177,103 @@ def plot_pr(curves: Dict[str, Dict[str, np.ndarray]], path: str, title: str) -> 
 
 
 # --------------------------------------------------------------------------- full report
-HYBRID_PRESETS = ("thesis", "adaptive", "denoised")
-"""Leg classifier presets whose scan_likely feeds the detector in the report's hybrid pipelines."""
-GATED_PRESETS = ("adaptive", "denoised")
-"""Leg classifier presets that gate the raw-scan detections in the report's ``gated`` pipelines."""
-VETO_PRESETS = ("denoised",)
-"""Leg classifier presets whose long groups veto raw-scan detections in the report's ``veto`` pipelines."""
-TEMPLATE_PRESETS = ("thesis", "adaptive", "denoised", "approach")
-"""Presets reported as template-only pipelines."""
-
-
 def shipped_models() -> List[str]:
     return sorted(glob.glob(package_path("models", "*.safetensors")))
 
 
-def _label(path: str, det: Detector) -> str:
-    return "%s x%g s%d" % ("DR-SPAAM" if det.model_name == "dr_spaam" else "DROW3",
-                           det.network_config.width, det.stride)
+def parse_ablation(specs: Sequence[str]) -> List[Tuple[str, str]]:
+    """``LABEL=PATH`` arguments -> ``[(label, path)]``; a bad one is a ConfigError naming it."""
+    out = []
+    for spec in specs:
+        label, eq, path = spec.partition("=")
+        if not eq or not label or not path:
+            raise ConfigError("--ablation %s: expected LABEL=PATH" % spec)
+        if not os.path.isfile(path):
+            raise ConfigError("--ablation %s: no such checkpoint %s" % (spec, path))
+        out.append((label, path))
+    return out
 
 
 def full_report(argv: Sequence[str]) -> None:
-    ap = argparse.ArgumentParser(prog="evaluate_detector", description="full protocol -> docs/RESULTS.md")
-    ap.add_argument("--models", nargs="*", default=None, help="checkpoints (default models/*.safetensors)")
-    ap.add_argument("--seeds", type=int, default=5, help="simulated episodes per scene")
-    ap.add_argument("--duration", type=float, default=10.0, help="simulated s per episode")
-    ap.add_argument("--results", default=RESULTS)
-    ap.add_argument("--png", default=package_path("docs", "img", "detection_pr_real.png"))
-    ap.add_argument("--no-real", action="store_true")
+    """``evaluate_detector`` (no bag): the detection report of :mod:`.report` -> the ``## Detection``
+    section of docs/RESULTS.md, its JSON and the real-span PR curves (docs/img/detection_pr_real.png)."""
+    from social_active_perception.io_utils import atomic_write_json
+
+    from . import report
+
+    ap = argparse.ArgumentParser(prog="evaluate_detector", description="the detection report -> docs/RESULTS.md")
+    ap.add_argument("--pipelines", nargs="+", default=None, metavar="NAME",
+                    help="config/perception.yaml pipelines (default: the config's default, default+track, geometric, "
+                         "geometric+track, veto_denoised)")
+    ap.add_argument("--checkpoint", "--checkpoints", dest="checkpoint", default=None,
+                    help="network checkpoint replacing the pipelines' own")
+    ap.add_argument("--ablation", nargs="+", default=[], metavar="LABEL=PATH",
+                    help="checkpoints of the ablation table (run in the default pipeline)")
+    ap.add_argument("--parts", nargs="+", default=["real", "sim", "clutter", "tune", "ablation"],
+                    choices=["real", "sim", "clutter", "tune", "ablation"])
+    ap.add_argument("--quick", action="store_true", help="smoke size (prints; writes docs only with --results)")
+    ap.add_argument("--bag", default=None, help="labelled bag instead of the evaluation bag (smoke tests: a training "
+                    "bag); docs are then written only with --results")
+    ap.add_argument("--scan-topic", default=data.EVAL_SCAN_TOPIC)
+    ap.add_argument("--gt-topic", default=data.EVAL_GT_TOPIC)
+    ap.add_argument("--fov-min", type=float, default=None, help="deg (with --fov-max); default: the bag's protocol")
+    ap.add_argument("--fov-max", type=float, default=None)
+    ap.add_argument("--goal-pipeline", default=None, help="pipeline the goals are checked on (default: the config's default)")
+    ap.add_argument("--cache", default=package_path("runs", "detection_cache"), help="cache folder ('' = none)")
+    ap.add_argument("--results", default=None, help="Markdown file whose ## Detection section is rewritten "
+                    "(default docs/RESULTS.md on the full evaluation-bag run)")
+    ap.add_argument("--json", default=None, help="numbers as JSON (default docs/results/detection.json on the full "
+                    "evaluation-bag run, runs/detection_report.json otherwise)")
+    ap.add_argument("--png", default=None, help="PR curves of the real span (default docs/img/detection_pr_real.png "
+                    "with the docs)")
+    ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(list(argv))
+    for flag, value in (("--fov-min", args.fov_min), ("--fov-max", args.fov_max)):
+        number(ge=-360, le=360, allow_none=True).check(flag, value)
     import torch
 
     torch.set_num_threads(1)
     t_start = time.monotonic()
-    models = args.models or shipped_models()
-    if not models:
-        raise SystemExit("no checkpoint in models/; train one with scripts/train_detector")
-    check_output_path(args.results, "--results")
-    check_output_path(args.png, "--png")
-    dets = [(m, load_detector(m, "--models")) for m in models]
-
-    def pipes(det: Detector) -> List[evaluation.Pipeline]:
-        return ([evaluation.Pipeline("dr_spaam", det)] + [evaluation.Pipeline("hybrid", det, c) for c in HYBRID_PRESETS]
-                + [evaluation.Pipeline("gated", det, c) for c in GATED_PRESETS]
-                + [evaluation.Pipeline("veto", det, c) for c in VETO_PRESETS])
-
-    # data sets
-    real_items = None
-    real_poses = None
-    if not args.no_real and os.path.isfile(data.real_path(data.EVAL_BAG)):
-        real_items = data.read_evaluation()
-        with data.bag_file(data.real_path(data.EVAL_BAG)) as bag:
-            real_poses = data.scan_poses(bag, [it.scan for it in real_items])
-    rng = np.random.default_rng(7)
-    base = sim_scans.EVAL_SEED_BASE
-    seeds = list(range(base, base + args.seeds))
-    held = []
-    for w in sim_scans.HELD_OUT_WORLDS:
-        held += evaluation.sim_episodes(w, seeds, duration=4.0, eval_every=4, warmup=8, pose="random", rng=rng)
-    held_lt = []
-    for w in sim_scans.HELD_OUT_WORLDS:
-        held_lt += evaluation.sim_episodes(w, [s + 50 for s in seeds], duration=4.0, eval_every=4, warmup=8,
-                                          pose="random", rng=rng, layout="leg_tracker")
-    ch4: Dict[str, List[evaluation.Episode]] = {}
-    for w in sim_scans.CHAPTER4_WORLDS:
-        eps = evaluation.sim_episodes(w, seeds[:2] if w == "simple_office" else seeds, duration=args.duration,
-                                     eval_every=5, warmup=5, pose="start", rng=rng)
-        if w == "simple_office":  # thesis 4.4.3: several configurations -> also random poses
-            eps += evaluation.sim_episodes(w, [s + 20 for s in seeds], duration=args.duration, eval_every=5,
-                                          warmup=5, pose="random", rng=rng)
-        ch4[w] = eps
-    templates = [evaluation.Pipeline("template", classifier=c) for c in TEMPLATE_PRESETS]
-
-    rows_real: List[str] = []
-    rows_sim: List[str] = []
-    rows_speed: List[str] = []
-    tables: Dict[str, List[str]] = {w: [] for w in ch4}
-    curves: Dict[str, Dict[str, np.ndarray]] = {}
-    for path, det in dets:
-        label = _label(path, det)
-        # real
-        if real_items is not None:
-            ps: List[Any] = pipes(det) + [evaluation.StaticScenePipeline(evaluation.Pipeline("dr_spaam", det))]
-            res = evaluation.evaluate_real_bag(ps, real_items, data.EVAL_FOV_DEG, real_poses)
-            for p in ps:
-                s = res[p.name].summary()
-                t = s["table"]
-                rows_real.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                    label, p.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2),
-                    _fmt(t["recall"], 2), _fmt(s.get("peak_f1_0.5"), 2),
-                    _fmt(evaluation.timing(p)["detector_mean"], 2)))
-                if "curve_0.5" in s:
-                    curves["%s %s" % (label, p.name)] = s["curve_0.5"]
-        # held-out sim
-        for tag, eps in (("TIAGo 626 beams", held), ("270 deg 768 beams", held_lt)):
-            ps = pipes(det)
-            res = evaluation.evaluate_episodes(ps, eps)
-            for p in ps:
-                s = res[p.name].summary()
-                t = s["table"]
-                rows_sim.append("| %s | %s | %s | %s | %s | %s | %s |" % (
-                    label, tag, p.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2),
-                    _fmt(t["recall"], 2)))
-                if tag.startswith("TIAGo"):
-                    tm = evaluation.timing(p)
-                    rows_speed.append("| %s | %s | %s | %s |" % (label, p.name, _fmt(tm["detector_mean"], 2),
-                                                                 _fmt(tm["classifier_mean"], 3)))
-        # chapter 4 scenes
-        for w, eps in ch4.items():
-            ps = pipes(det)
-            res = evaluation.evaluate_episodes(ps, eps)
-            for p in ps:
-                s = res[p.name].summary()
-                t = s["table"]
-                tables[w].append("| %s | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
-                    label, p.name, t["tp"], t["fp"], t["fn"], _fmt(t["precision"], 2), _fmt(t["recall"], 2),
-                    _fmt(t["accuracy"], 2), _fmt(s["fp_per_scan"], 2), _fmt(s["ap_0.5"])))
-    # template-only baselines
-    if real_items is not None:
-        for tp in templates:
-            s = evaluation.evaluate_real_bag([tp], real_items, data.EVAL_FOV_DEG)[tp.name].summary()
-            t = s["table"]
-            rows_real.append("| template only | %s | %s | %s | %s | %s | %s | - |" % (
-                tp.name, _fmt(s["ap_0.3"]), _fmt(s["ap_0.5"]), _fmt(t["precision"], 2), _fmt(t["recall"], 2),
-                _fmt(s.get("peak_f1_0.5"), 2)))
-    for w, eps in ch4.items():
-        for tp in templates:
-            s = evaluation.evaluate_episodes([tp], eps)[tp.name].summary()
-            t = s["table"]
-            tables[w].append("| template only | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
-                tp.name, t["tp"], t["fp"], t["fn"], _fmt(t["precision"], 2), _fmt(t["recall"], 2),
-                _fmt(t["accuracy"], 2), _fmt(s["fp_per_scan"], 2), _fmt(s["ap_0.5"])))
-    if curves:
-        plot_pr(curves, args.png, "general_tracking_moving_1, bearing -80..+12 deg, AP at 0.5 m")
-
-    n_real = len(real_items) if real_items is not None else 0
-    n_gt_real = sum(len(it.xy[metrics.bearing_mask(it.xy, data.EVAL_FOV_DEG)]) for it in real_items or [])
-    cmd = "scripts/evaluate_detector " + " ".join(shlex.quote(a) for a in argv)
-    head = "| model | pipeline | AP0.3 | AP0.5 | P@0.35 | R@0.35 | peak F1 | ms/scan (detector) |\n|---|---|---|---|---|---|---|---|"
-    lines = [SECTION, "",
-             "Measured by `%s` (%.0f s, one CPU thread, torch %s; %s). Models: %s (cards in models/README.md). "
-             "Pipelines: `dr_spaam` = the detector on the raw scan (\"DR-SPAAM only\"); `hybrid_<preset>` = the "
-             "template leg classifier (preset `thesis`, `adaptive` or `denoised`, docs/RESULTS.md `## Approach`) and "
-             "the detector on its scan_likely (\"pre-processing + DR-SPAAM\", thesis 4.4); `gated_<preset>` = late "
-             "fusion, not in the thesis: the detector on the raw scan, keeping a detection only with a LIKELY or "
-             "UNDEFINED beam of the classifier within 0.3 m (the classifier vetoes what it rejects, the detector "
-             "keeps the whole scan's context); `veto_<preset>` = late fusion, not in the thesis, conservative: the "
-             "detector on the raw scan, dropping only detections whose every beam within 0.3 m lies on a "
-             "classifier group longer than 1.0 m (walls, long furniture); `template_<preset>` = the "
-             "classifier's LIKELY groups alone; `dr_spaam+static` (real bag only) = DR-SPAAM with its confidences "
-             "scaled by (1 - share of the detection's points on static scene), the scene kept in the odom frame from "
-             "the bag's tf (perception/static_scene.py; a person standing still for 2 s becomes scene too, so it is "
-             "not used on the robot by default)."
-             % (cmd.strip(), time.monotonic() - t_start, torch.__version__, time.strftime("%Y-%m-%d"),
-                ", ".join("`%s`" % os.path.relpath(m, package_path()) for m, _ in dets)), ""]
-    if real_items is not None:
-        lines += ["### Real data: general_tracking_moving_1 (hand-annotated, never trained on)", "",
-                  "%d scans (768 beams, 270 deg), %d annotated people inside the bearing window **-80..+12 deg**; "
-                  "detections and ground truth are both restricted to that window (the benchmark protocol of "
-                  "../shared/data/README.md); scans without annotation count as empty. AP: Hungarian matching per "
-                  "scan within 0.3 / 0.5 m, area under the PR curve. P/R at confidence >= 0.35 within 0.5 m. "
-                  "For scale: DR-SPAAM reports AP0.5 0.723 on the DROW test set (another scanner); issue goal "
-                  "AP0.5 >= 0.75." % (n_real, n_gt_real), "", head] + rows_real + ["",
-                  "![PR curves](img/detection_pr_real.png)", ""]
-    lines += ["### Simulated, held-out worlds and seeds", "",
-              "Worlds %s (never used for training), seeds from %d up (training seeds are < %d), robot at random "
-              "free poses near people, standing still, 4 s at 10 Hz per episode, every 4th scan scored after "
-              "0.8 s. Ground truth: people within 8 m hit by >= 3 beams; other people are don't-care "
-              "(detections within 0.5 m of them are dropped). Two laser layouts: the TIAGo (thesis Listing 5.1, "
-              "N(0, 0.06 m) noise) and a 270 deg / 768-beam scanner like the real bags."
-              % (", ".join(sim_scans.HELD_OUT_WORLDS), base, base), "",
-              "| model | laser | pipeline | AP0.3 | AP0.5 | P@0.35 | R@0.35 |", "|---|---|---|---|---|---|---|"]
-    lines += rows_sim + [""]
-    thesis = {"crowded_people_only": ("Table 4.1 (crowded)", "P 1.00 / R 0.70 / A 0.70", "P 1.00 / R 0.35 / A 0.35"),
-              "simple_office": ("Table 4.2 (simple office)", "P 0.67 / R 0.82 / A 0.58", "P 1.00 / R 0.68 / A 0.68"),
-              "no_people": ("4.4.2 (no people)", "over-detects (no table)", "no detection")}
-    lines += ["### Thesis Tables 4.1 / 4.2 in the simulator (chapter-4 scenes)", "",
-              "Confidence >= 0.35 (thesis), matched within 0.5 m, TN = 0 so accuracy = TP / (TP + FP + FN) as in "
-              "the thesis tables. Robot at the world's start pose (thesis 4.4), people moving; simple_office also "
-              "from random poses (the thesis summed several configurations). Ground truth and don't-care as above "
-              "(issue goal: hybrid precision >= 0.95 with recall >= 0.90 for people within 8 m with >= 3 beams). "
-              "Held-out seeds; note that crowded_people_only and no_people are among the training worlds "
-              "(other seeds), simple_office is not.", ""]
-    for w, rows in tables.items():
-        n_sc = sum(1 for ep in ch4[w] for f in ep.frames if f.scored)
-        title, t_only, t_hyb = thesis[w]
-        lines += ["#### %s: `%s`, %d scored scans" % (title, w, n_sc), "",
-                  "Thesis: DR-SPAAM only %s; pre-processing + DR-SPAAM %s." % (t_only, t_hyb), "",
-                  "| model | pipeline | TP | FP | FN | precision | recall | accuracy | FP/scan | AP0.5 |",
-                  "|---|---|---|---|---|---|---|---|---|---|"] + rows + [""]
-    lines += ["### Speed", "",
-              "Mean wall time per scan measured during the held-out TIAGo episodes (626 beams, one thread); "
-              "the ms column of the real-data table is the 768-beam scan. Controlled benchmark: docs/BENCHMARKS.md.",
-              "", "| model | pipeline | detector ms/scan | classifier ms/scan |", "|---|---|---|---|"]
-    lines += rows_speed + [""]
-    old = open(args.results, encoding="utf-8").read() if os.path.isfile(args.results) else ""
-    atomic_write_text(args.results, replace_section(old, SECTION, "\n".join(lines)))
-    print("wrote %s (section %s) in %.0f s" % (args.results, SECTION, time.monotonic() - t_start))
+    official = not args.quick and args.bag is None and set(args.parts) >= {"real", "sim", "clutter"}
+    results = args.results or (RESULTS if official else None)
+    json_path = args.json or (package_path("docs", "results", "detection.json") if official
+                              else package_path("runs", "detection_report.json"))
+    png = args.png or (package_path("docs", "img", "detection_pr_real.png") if results else None)
+    for flag, path in (("--results", results), ("--json", json_path), ("--png", png)):
+        if path:
+            check_output_path(path, flag)
+    if args.checkpoint:
+        load_detector(args.checkpoint, "--checkpoint")
+    ablation = parse_ablation(args.ablation)
+    if args.bag:
+        data.check_bag_path(args.bag)
+    names = args.pipelines or report.default_pipelines(report.default_name())
+    for n in names:
+        load_pipeline(n, args.checkpoint)  # unknown names / bad checkpoints: one line before the run
+    fov = (args.fov_min, args.fov_max) if args.fov_min is not None and args.fov_max is not None else None
+    sizes = report.Sizes.quick() if args.quick else report.Sizes()
+    numbers, curves = report.run_report(names, checkpoint=args.checkpoint, ablation=ablation, sizes=sizes,
+                                        bag=args.bag, scan_topic=args.scan_topic, gt_topic=args.gt_topic, fov=fov,
+                                        parts=args.parts, cache_dir=args.cache or None, progress=not args.no_progress,
+                                        goal_pipeline=args.goal_pipeline)
+    cmd = " ".join(["scripts/evaluate_detector"] + [shlex.quote(a) for a in argv])
+    numbers.update(command=cmd, date=time.strftime("%Y-%m-%d"), seconds=round(time.monotonic() - t_start, 1),
+                   torch=torch.__version__)
+    atomic_write_json(json_path, numbers)
+    if png and curves:
+        real = numbers["real"]
+        plot_pr(curves, png, "%s, annotated span (scans %d-%d), bearing %s deg, 0.5 m" % (
+            real["bag"], real["span"][0], real["span"][1], " .. ".join("%g" % v for v in real["fov_deg"])))
+    rel_png = os.path.relpath(png, os.path.dirname(os.path.abspath(results))) if png and results and curves else None
+    lines = report.section_lines(numbers, cmd, rel_png)
+    if results:
+        old = open(results, encoding="utf-8").read() if os.path.isfile(results) else ""
+        atomic_write_text(results, replace_section(old, SECTION, "\n".join(lines)))
+        print("wrote %s (section %s)" % (results, SECTION))
+    else:
+        print("\n".join(lines))
+    print("wrote %s in %.0f s (cache hits %d, misses %d)" % (json_path, time.monotonic() - t_start,
+                                                             numbers["cache"]["hits"], numbers["cache"]["misses"]))
 
 
 VARIANTS_SECTION = "## Detection: training variants"

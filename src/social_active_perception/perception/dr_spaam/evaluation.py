@@ -363,31 +363,41 @@ def clutter_episodes(worlds: Sequence[Any], rng: np.random.Generator, layout: st
     return out
 
 
+def clutter_counts(people: Sequence[Sequence[np.ndarray]], episodes: Sequence[Sequence[ClutterFrame]]
+                   ) -> Dict[str, Dict[str, Any]]:
+    """Per clutter class: ``trials`` (scored scans in which a part of the class is visible) and ``false``
+    (of those, scans with a published person -- ``people[i][k]`` (K, 2), laser frame, of episode ``i``,
+    scan ``k`` -- within :data:`CLUTTER_RADIUS` of such a part and not within 0.5 m of a person):
+    ``{class: {"trials", "false", "share"}}`` (share NaN without trials)."""
+    counts = {c: [0, 0] for c in CLUTTER_CLASSES}
+    for dets, ep in zip(people, episodes):
+        for det, f in zip(dets, ep):
+            if not f.scored or not f.classes:
+                continue
+            det = np.asarray(det, dtype=np.float64).reshape(-1, 2)
+            if len(det) and len(f.people):
+                dp = np.hypot(det[:, None, 0] - f.people[None, :, 0], det[:, None, 1] - f.people[None, :, 1])
+                det = det[dp.min(axis=1) > 0.5]
+            for c in set(f.classes):
+                q = f.parts[[k for k, cc in enumerate(f.classes) if cc == c]]
+                counts[c][0] += 1
+                if len(det):
+                    d = np.hypot(q[:, None, 0] - det[None, :, 0], q[:, None, 1] - det[None, :, 1])
+                    counts[c][1] += int((d <= CLUTTER_RADIUS).any())
+    return {c: {"trials": n, "false": k, "share": (k / n if n else float("nan"))} for c, (n, k) in counts.items()}
+
+
 def evaluate_clutter(pipelines: Sequence[PerceptionPipeline], episodes: Sequence[Sequence[ClutterFrame]],
                      layout_angles: np.ndarray, range_min: float, range_max: float) -> Dict[str, Dict[str, Any]]:
-    """Per pipeline and clutter class: ``trials`` (scored scans in which a part of the class is visible)
-    and ``false`` (of those, scans with a published detection, confidence >= the pipeline's
-    threshold, within :data:`CLUTTER_RADIUS` of such a part and not within 0.5 m of a person):
-    ``{name: {class: {"trials", "false", "share"}}}``."""
+    """:func:`clutter_counts` of each pipeline's published people (confidence >= its threshold; the map
+    prior sees the episode's grid): ``{name: {class: {"trials", "false", "share"}}}``."""
     out: Dict[str, Dict[str, Any]] = {}
     for p in pipelines:
-        counts = {c: [0, 0] for c in CLUTTER_CLASSES}
+        people: List[List[np.ndarray]] = []
         for ep in episodes:
             p.reset()
             p.set_map(ep[0].grid if ep else None)
-            for f in ep:  # loop over scans
-                res = p.process(f.ranges, layout_angles, range_min, range_max, f.stamp, f.pose, f.pose, points=False)
-                if not f.scored or not f.classes:
-                    continue
-                det = res.people_xy
-                if len(det) and len(f.people):
-                    dp = np.hypot(det[:, None, 0] - f.people[None, :, 0], det[:, None, 1] - f.people[None, :, 1])
-                    det = det[dp.min(axis=1) > 0.5]
-                for c in set(f.classes):
-                    q = f.parts[[k for k, cc in enumerate(f.classes) if cc == c]]
-                    counts[c][0] += 1
-                    if len(det):
-                        d = np.hypot(q[:, None, 0] - det[None, :, 0], q[:, None, 1] - det[None, :, 1])
-                        counts[c][1] += int((d <= CLUTTER_RADIUS).any())
-        out[p.name] = {c: {"trials": n, "false": k, "share": (k / n if n else float("nan"))} for c, (n, k) in counts.items()}
+            people.append([p.process(f.ranges, layout_angles, range_min, range_max, f.stamp, f.pose, f.pose,
+                                     points=False).people_xy for f in ep])  # loop over scans
+        out[p.name] = clutter_counts(people, episodes)
     return out
