@@ -155,6 +155,7 @@ def test_pipelines_sharing_a_network_run_it_once_per_data_set(tmp_path):
     t = PerceptionPipeline.from_config("dr_spaam+track", detector=net)
     out_t = rc.run_pipeline(t, seqs, cache)
     assert net.calls == 4  # the tracker ran on the cached network output
+    assert cache.counts["network"] == [1, 1] and cache.counts["pipeline"] == [0, 2]
     assert [len(o[1]) for o in out_t[0]] == [1, 1, 1, 1]
     v = PerceptionPipeline.from_config("veto_denoised", detector=net)
     out_v = rc.run_pipeline(v, seqs, cache)
@@ -241,6 +242,9 @@ def test_tables_format_the_numbers():
     assert abl[0] == "| step | checkpoint | real span VOC AP0.5 | tune composite VOC AP0.5 |"
     assert abl[2] == "| e0 | `e0.safetensors` (abcdef12) | 0.500 | 0.250 |"
     assert abl[3] == "| floor | - | 0.400 | n/a |"
+    th = report.thesis_table({"pipelines": {"p": {"tp": 7, "fp": 1, "fn": 2, "precision": 0.875, "recall": 7 / 9,
+                                                  "accuracy": 0.7, "fp_per_scan": 0.05, "voc_ap_0.5": 0.8}}})
+    assert th[2] == "| p | 7 | 1 | 2 | 0.88 | 0.78 | 0.70 | 0.05 | 0.800 |"
     goals = report.goals_table(report.goal_rows(n, "p"))
     assert any(line.startswith("| test worlds: share of scans with a detection on a bin | p | 10.0 % | <= 5 % | no |")
                for line in goals)

@@ -209,8 +209,7 @@ def full_report(argv: Sequence[str]) -> None:
                     help="network checkpoint replacing the pipelines' own")
     ap.add_argument("--ablation", nargs="+", default=[], metavar="LABEL=PATH",
                     help="checkpoints of the ablation table (run in the default pipeline)")
-    ap.add_argument("--parts", nargs="+", default=["real", "sim", "clutter", "tune", "ablation"],
-                    choices=["real", "sim", "clutter", "tune", "ablation"])
+    ap.add_argument("--parts", nargs="+", default=list(report.PARTS), choices=report.PARTS)
     ap.add_argument("--quick", action="store_true", help="smoke size (prints; writes docs only with --results)")
     ap.add_argument("--bag", default=None, help="labelled bag instead of the evaluation bag (smoke tests: a training "
                     "bag); docs are then written only with --results")
@@ -262,7 +261,8 @@ def full_report(argv: Sequence[str]) -> None:
     atomic_write_json(json_path, numbers)
     if png and curves:
         real = numbers["real"]
-        plot_pr(curves, png, "%s, annotated span (scans %d-%d), bearing %s deg, 0.5 m" % (
+        labelled = {"%s (VOC AP0.5 %s)" % (n, _fmt(real["pipelines"][n]["span"]["voc_ap_0.5"])): c for n, c in curves.items()}
+        plot_pr(labelled, png, "%s, annotated span (scans %d-%d), bearing %s deg, 0.5 m" % (
             real["bag"], real["span"][0], real["span"][1], " .. ".join("%g" % v for v in real["fov_deg"])))
     rel_png = os.path.relpath(png, os.path.dirname(os.path.abspath(results))) if png and results and curves else None
     lines = report.section_lines(numbers, cmd, rel_png)

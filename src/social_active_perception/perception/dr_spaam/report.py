@@ -18,7 +18,8 @@ For a list of pipelines of config/perception.yaml (default :func:`default_pipeli
     (:func:`.evaluation.clutter_counts`), for every pipeline and its ``+map`` variant (the worlds' grid);
 (d) ``ablation``: checkpoints given as ``LABEL=PATH`` in the default pipeline (only the checkpoint
     changes): real whole / span VOC AP0.5, sim TIAGo AP0.5, tune composite VOC AP0.5;
-(e) ``tune``: the real tune protocol (:func:`.real_sets.tune_sequences`: training bags, held out).
+(e) ``tune``: the real tune protocol (:func:`.real_sets.tune_sequences`: training bags, held out);
+(f) ``thesis``: the chapter-4 scenes of the thesis (Tables 4.1 / 4.2: precision / recall / accuracy).
 
 Everything goes into one JSON (:func:`numbers_json` layout, see :data:`JSON_KEYS`) from which the
 Markdown tables (:func:`real_table`, ...) and the goals (:func:`goal_rows`) are built, so both are pure
@@ -58,6 +59,8 @@ SIM_VARIANTS: Dict[str, Tuple[Optional[str], Optional[str]]] = {
 """Simulator variants: (``noise_model``, ``people_model``) of :func:`.evaluation.sim_episodes`."""
 SIM_LAYOUTS = ("tiago", "leg_tracker")
 LAYOUT_LABEL = {"tiago": "TIAGo 626 beams", "leg_tracker": "270 deg 768 beams"}
+PARTS = ("real", "sim", "clutter", "tune", "thesis", "ablation")
+"""The report's parts (``--parts``)."""
 GOAL_CLUTTER_CLASSES = ("cone", "table_leg", "bin")
 GOALS = {"real_span_ratio": 1.5, "real_span_stretch": 0.75, "real_whole_ratio": 1.0, "sim": 0.90, "clutter": 0.05}
 """Issue 15's goals: span >= 1.5 x floor (stretch AP 0.75), whole > floor, sim >= 0.90, clutter share <= 5 %."""
@@ -76,11 +79,13 @@ class Sizes:
     clutter_poses: int = 3
     clutter_scans: int = 12
     tune_sequences: Optional[int] = None  # None = all composite sequences
+    thesis_seeds: int = 5  # chapter-4 scenes: episodes per scene (simple_office: 2 from the start + this many random)
+    thesis_duration: float = 10.0
 
     @classmethod
     def quick(cls) -> Sizes:
         return cls(real_scans=120, sim_seeds=1, sim_duration=2.0, sim_eval_every=2, sim_warmup=4, clutter_count=1,
-                   clutter_poses=1, clutter_scans=6, tune_sequences=4)
+                   clutter_poses=1, clutter_scans=6, tune_sequences=4, thesis_seeds=1, thesis_duration=2.0)
 
 
 # --------------------------------------------------------------------------- pipelines
@@ -188,6 +193,26 @@ def sim_set(variant: str, layout: str, sizes: Sizes, worlds: Sequence[str] = sim
     return out
 
 
+THESIS_SCENES = {
+    "crowded_people_only": ("Table 4.1 (crowded)", "P 1.00 / R 0.70 / A 0.70", "P 1.00 / R 0.35 / A 0.35"),
+    "simple_office": ("Table 4.2 (simple office)", "P 0.67 / R 0.82 / A 0.58", "P 1.00 / R 0.68 / A 0.68"),
+    "no_people": ("4.4.2 (no people)", "over-detects (no table)", "no detection"),
+}
+"""The scenes of thesis 4.4 with the thesis' own numbers (DR-SPAAM only; pre-processing + DR-SPAAM)."""
+
+
+def thesis_set(world: str, sizes: Sizes) -> List[evaluation.Episode]:
+    """Thesis 4.4: the robot at the world's start pose, people moving, evaluation seeds; simple_office
+    also from random poses (the thesis summed several configurations). TIAGo layout, plain simulator."""
+    rng = np.random.default_rng([4, sorted(THESIS_SCENES).index(world)])
+    seeds = list(range(sim_scans.EVAL_SEED_BASE + 500, sim_scans.EVAL_SEED_BASE + 500 + sizes.thesis_seeds))
+    kw = dict(duration=sizes.thesis_duration, eval_every=5, warmup=5, rng=rng)
+    if world != "simple_office":
+        return evaluation.sim_episodes(world, seeds, pose="start", **kw)
+    return (evaluation.sim_episodes(world, seeds[:2], pose="start", **kw)
+            + evaluation.sim_episodes(world, [s + 20 for s in seeds], pose="random", **kw))
+
+
 def clutter_set(sizes: Sizes, layout: str = "tiago") -> Tuple[List[str], List[List[evaluation.ClutterFrame]]]:
     """Generated worlds of the ``test`` split (every family, the first ``clutter_count`` seeds), plain simulator."""
     from social_active_perception.sim import worldgen
@@ -265,7 +290,8 @@ def metric_row(scored: evaluation.Scored, conf_thresh: float) -> Dict[str, Any]:
     s = scored.summary(conf_thresh)
     t = s["table"]
     return {"voc_ap_0.5": s["voc_ap_0.5"], "voc_ap_0.3": s["voc_ap_0.3"], "ap_0.5": s["ap_0.5"], "ap_0.3": s["ap_0.3"],
-            "precision": t["precision"], "recall": t["recall"], "tp": t["tp"], "fp": t["fp"], "fn": t["fn"],
+            "precision": t["precision"], "recall": t["recall"], "accuracy": t["accuracy"], "tp": t["tp"], "fp": t["fp"],
+            "fn": t["fn"],
             "fp_per_scan": s["fp_per_scan"], "conf_thresh": conf_thresh, "scans": s["scans"], "gt": s["gt"]}
 
 
@@ -392,9 +418,9 @@ def clutter_table(clutter: Dict[str, Any]) -> List[str]:
     return lines
 
 
-ABLATION_COLUMNS = ("real_whole_voc_ap_0.5", "real_span_voc_ap_0.5", "sim_plain_tiago_voc_ap_0.5",
+ABLATION_COLUMNS = ("real_whole_voc_ap_0.5", "real_span_voc_ap_0.5", "real_span_x_floor", "sim_plain_tiago_voc_ap_0.5",
                     "sim_realistic_tiago_voc_ap_0.5", "tune_composite_voc_ap_0.5")
-ABLATION_HEADERS = ("real whole VOC AP0.5", "real span VOC AP0.5", "sim plain TIAGo VOC AP0.5",
+ABLATION_HEADERS = ("real whole VOC AP0.5", "real span VOC AP0.5", "span x floor", "sim plain TIAGo VOC AP0.5",
                     "sim realistic TIAGo VOC AP0.5", "tune composite VOC AP0.5")
 
 
@@ -418,6 +444,16 @@ def tune_table(tune: Dict[str, Any]) -> List[str]:
     return lines
 
 
+def thesis_table(scene: Dict[str, Any]) -> List[str]:
+    lines = ["| pipeline | TP | FP | FN | precision | recall | accuracy | FP/scan | VOC AP0.5 |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in scene.get("pipelines", {}).items():
+        lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            name, fmt(r.get("tp")), fmt(r.get("fp")), fmt(r.get("fn")), fmt(r.get("precision"), 2), fmt(r.get("recall"), 2),
+            fmt(r.get("accuracy"), 2), fmt(r.get("fp_per_scan"), 2), fmt(r.get("voc_ap_0.5"))))
+    return lines
+
+
 def goals_table(goals: Sequence[Dict[str, Any]]) -> List[str]:
     lines = ["| goal | pipeline | value | target | met |", "|---|---|---|---|---|"]
     for g in goals:
@@ -436,10 +472,10 @@ class Progress:
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled
 
-    def __call__(self, desc: str, total: int) -> Any:
+    def __call__(self, desc: str, total: int, unit: str = "scan") -> Any:
         from tqdm import tqdm
 
-        return tqdm(total=total, desc=desc[:40], unit="scan", disable=not self.enabled, mininterval=2.0,
+        return tqdm(total=total, desc=desc[:40], unit=unit, disable=not self.enabled, mininterval=2.0,
                     file=sys.stderr, leave=False)
 
 
@@ -450,8 +486,7 @@ def _run(p: PerceptionPipeline, seqs: Sequence[RunSequence], cache: OutputCache,
 
 def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ablation: Sequence[Tuple[str, str]] = (),
                sizes: Optional[Sizes] = None, bag: Optional[str] = None, scan_topic: str = data.EVAL_SCAN_TOPIC,
-               gt_topic: str = data.EVAL_GT_TOPIC, fov: Optional[Tuple[float, float]] = None, parts: Sequence[str] = (
-                   "real", "sim", "clutter", "tune", "ablation"), cache_dir: Optional[str] = None,
+               gt_topic: str = data.EVAL_GT_TOPIC, fov: Optional[Tuple[float, float]] = None, parts: Sequence[str] = PARTS, cache_dir: Optional[str] = None,
                progress: bool = True, goal_pipeline: Optional[str] = None, log: Any = None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """Run the report's parts; returns ``(numbers, curves)``: the JSON-able numbers and the real-span
     PR curves (DR-SPAAM protocol) per pipeline."""
@@ -494,10 +529,11 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
     sims: Dict[str, List[evaluation.Episode]] = {}
     if "sim" in parts or "ablation" in parts:
         t1 = time.monotonic()
-        for v in SIM_VARIANTS:
-            for lay in SIM_LAYOUTS:
-                if "sim" in parts or lay == "tiago":
-                    sims["%s/%s" % (v, lay)] = sim_set(v, lay, sizes)
+        keys = [(v, lay) for v in SIM_VARIANTS for lay in SIM_LAYOUTS if "sim" in parts or lay == "tiago"]
+        with bar("simulate", len(keys), unit="set") as b:
+            for v, lay in keys:
+                sims["%s/%s" % (v, lay)] = sim_set(v, lay, sizes)
+                b.update(1)
         log("simulated %d episodes in %.0f s" % (sum(len(e) for e in sims.values()), time.monotonic() - t1))
     if "sim" in parts:
         numbers["sim"] = {}
@@ -522,6 +558,14 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
             people = [[xy[conf >= p.config.conf_thresh] for xy, conf in o] for o in outs]
             numbers["clutter"]["pipelines"][n] = evaluation.clutter_counts(people, ceps)
         log("clutter part: %d worlds, %.0f s" % (len(worlds), time.monotonic() - t1))
+    if "thesis" in parts:
+        numbers["thesis"] = {}
+        for w in THESIS_SCENES:
+            eps = thesis_set(w, sizes)
+            seqs = episode_sequences(eps)
+            numbers["thesis"][w] = {"episodes": len(eps), "pipelines": {
+                n: metric_row(score_episodes(_run(pipes[n], seqs, cache, bar, w), eps), pipes[n].config.conf_thresh)
+                for n in names}}
     comp: List[Any] = []
     tseqs: List[RunSequence] = []
     if "tune" in parts or "ablation" in parts:
@@ -532,10 +576,13 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
             p = pipes[n]
             numbers["tune"]["pipelines"][n] = metric_row(score_windows(_run(p, tseqs, cache, bar, "tune"), comp),
                                                          p.config.conf_thresh)
+        log("tune composites: %s" % ", ".join("%s %s" % (n, fmt(r["voc_ap_0.5"]))
+                                              for n, r in numbers["tune"]["pipelines"].items()))
     if "ablation" in parts and ablation:
         numbers["ablation"] = ablation_rows(default, ablation, real, sims, comp, tseqs, cache, bar, log)
     numbers["goals"] = goal_rows(numbers, goal_pipeline)
-    numbers["cache"] = {"hits": cache.hits, "misses": cache.misses}
+    numbers["cache"] = {"hits": cache.hits, "misses": cache.misses, "network_hits": cache.counts["network"][0],
+                        "network_misses": cache.counts["network"][1]}
     numbers["keys"] = JSON_KEYS
     return numbers, curves
 
@@ -548,7 +595,7 @@ def ablation_rows(default: str, ablation: Sequence[Tuple[str, str]], real: Optio
     for label, path in list(ablation) + [("floor (%s)" % FLOOR, "")]:
         p = build(default, path or None) if path else build(FLOOR)
         row: Dict[str, Any] = {"label": label, "checkpoint": path, "sha256": file_sha(path) if path else "",
-                               "pipeline": p.name}
+                               "pipeline": p.name, "training_command": str(getattr(p.detector, "meta", {}).get("command", ""))}
         if real is not None:
             sc = score_real(_run(p, real.seqs, cache, bar, "abl %s real" % label)[0], real.items, real.fov)
             row["real_whole_voc_ap_0.5"] = metric_row(sc, p.config.conf_thresh)["voc_ap_0.5"]
@@ -562,6 +609,10 @@ def ablation_rows(default: str, ablation: Sequence[Tuple[str, str]], real: Optio
             row["tune_composite_voc_ap_0.5"] = metric_row(sc, p.config.conf_thresh)["voc_ap_0.5"]
         log("ablation %-12s %s" % (label, ", ".join("%s %s" % (k, fmt(row.get(k))) for k in ABLATION_COLUMNS if k in row)))
         rows.append(row)
+    floor = rows[-1]
+    for row in rows:
+        if "real_span_voc_ap_0.5" in row:
+            row["real_span_x_floor"] = ratio(row["real_span_voc_ap_0.5"], floor["real_span_voc_ap_0.5"])
     return {"pipeline": default, "rows": rows}
 
 
@@ -574,7 +625,7 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     """The ``## Detection`` section of docs/RESULTS.md from the report's numbers (pure)."""
     ck = numbers.get("checkpoint", {})
     lines = [SECTION, "",
-             "Measured by `%s` (%s s, one CPU thread, %s). Every row is one pipeline of config/perception.yaml run "
+             "Measured by `%s` (%s s, one CPU thread, %s; %s of %s pipeline runs read from the output cache). Every row is one pipeline of config/perception.yaml run "
              "through `perception/pipeline.PerceptionPipeline` (the object `dr_spaam_node`, the experiments, the task "
              "env and `detect_bag` run). Default pipeline (`default:` in config/perception.yaml): `%s`; network "
              "checkpoint `%s` (sha256 %s). `+track` = the multi-person tracker's output (tracks associated in the "
@@ -583,7 +634,8 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
              "(greedy matching in confidence order within 0.5 m, interpolated precision: the issue's independent "
              "scorer); beside it the DR-SPAAM protocol AP0.5 (Hungarian matching per scan, area under the PR curve). "
              "P / R at each pipeline's own threshold (`conf_thresh`), matched within 0.5 m."
-             % (command, fmt(numbers.get("seconds"), 0), numbers.get("date", "?"), numbers.get("default_pipeline"),
+             % (command, fmt(numbers.get("seconds"), 0), numbers.get("date", "?"), numbers.get("cache", {}).get("hits", 0),
+                sum(numbers.get("cache", {}).get(k, 0) for k in ("hits", "misses")) or "?", numbers.get("default_pipeline"),
                 ck.get("path", "-"), str(ck.get("sha256", "-"))[:12], FLOOR, OLD_BEST), ""]
     goals = numbers.get("goals") or []
     if goals:
@@ -598,10 +650,12 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     lines += ["### Which set every number comes from", "", real_line,
               "- **tune**: the real tune protocol of the training bags, *held out* from training "
               "(perception/dr_spaam/real_sets.py): held-out people (positive_6, positive_7) composited into held-out "
-              "negative_2 clutter (the last 30 % of its scans), scored in +-90 deg. Every detector choice was made here "
-              "and in the simulator's training worlds.",
+              "negative_2 clutter (the last 30 % of its scans), scored in +-90 deg: the set the detector choices are "
+              "made on (with the simulator's training worlds).",
               "- **sim**: the shipped worlds held out from training (%s), evaluation seeds (>= %d; training seeds are "
               "smaller), never used to choose anything." % (", ".join(sim_scans.HELD_OUT_WORLDS), sim_scans.EVAL_SEED_BASE),
+              "- **thesis**: the chapter-4 scenes of the thesis, evaluation seeds (crowded_people_only and no_people are "
+              "training worlds with other seeds; simple_office is held out).",
               "- **clutter**: generated worlds of the `test` seed range of config/worldgen.yaml (never used to choose "
               "anything; the detector trains on the `train` range).", ""]
     real = numbers.get("real")
@@ -644,6 +698,18 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
                   "%d %%." % (len(clutter["worlds"]), ", ".join(clutter["worlds"][:3]), clutter["episodes"],
                               numbers.get("sizes", {}).get("clutter_scans", "?"), round(100 * GOALS["clutter"])), ""]
         lines += clutter_table(clutter) + [""]
+    thesis = numbers.get("thesis")
+    if thesis:
+        lines += ["### Thesis Tables 4.1 / 4.2 in the simulator (chapter-4 scenes)", "",
+                  "TIAGo laser, plain simulator, robot at the world's start pose (thesis 4.4), people moving; simple_office "
+                  "also from random poses. One scan in 5 scored after 0.5 s; ground truth and don't-care as above. "
+                  "Confidence >= the pipeline's threshold, matched within 0.5 m, TN = 0, so accuracy = TP / (TP + FP + "
+                  "FN) as in the thesis tables.", ""]
+        for w, ent in thesis.items():
+            title, t_only, t_hyb = THESIS_SCENES.get(w, (w, "-", "-"))
+            lines += ["#### %s: `%s`, %d episodes" % (title, w, ent["episodes"]), "",
+                      "Thesis: DR-SPAAM only %s; pre-processing + DR-SPAAM %s." % (t_only, t_hyb), ""]
+            lines += thesis_table(ent) + [""]
     tune = numbers.get("tune")
     if tune:
         lines += ["### Real tune protocol, composites (training bags, held out)", "",
@@ -654,8 +720,10 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     if abl:
         lines += ["### Ablation: which training change moved which number", "",
                   "Pipeline `%s` for every row, only the network checkpoint changes (the steps of the training recipe, "
-                  "each adding one change to the one before; their training commands are in models/README.md); the last "
-                  "row is the floor. Real = `%s` (above), sim = the held-out worlds (TIAGo), tune = the composites above."
+                  "each adding one change to the one before; every checkpoint stores its training command); the last "
+                  "row is the floor. Real = `%s` (above), sim = the held-out worlds (TIAGo), tune = the composites above (a "
+                  "checkpoint trained without `--real-split train`, e.g. the v1 models, has seen the tune bags: its tune "
+                  "column is a training-set number; the training commands are in the JSON)."
                   % (abl["pipeline"], real_info.get("bag", "-")), ""]
         lines += ablation_table(abl) + [""]
     return lines
@@ -669,6 +737,7 @@ JSON_KEYS = {
     "sim.<plain|realistic>/<tiago|leg_tracker>.pipelines.<name>": "the same row (no ratio)",
     "clutter.pipelines.<name>.<class>": "trials, false, share",
     "tune.pipelines.<name>": "the same row on the composites",
-    "ablation.rows[]": "label, checkpoint, sha256, pipeline, " + ", ".join(ABLATION_COLUMNS),
+    "thesis.<world>.pipelines.<name>": "the same row (accuracy = thesis Tables 4.1 / 4.2)",
+    "ablation.rows[]": "label, checkpoint, sha256, pipeline, training_command, " + ", ".join(ABLATION_COLUMNS),
 }
 """Where the numbers live in the report's JSON (for the goals table)."""

@@ -169,31 +169,40 @@ def unpack(blob: Any) -> List[List[Output]]:
 
 
 class OutputCache:
-    """``.npz`` entries in ``root`` (None: no cache); counts ``hits`` / ``misses``."""
+    """``.npz`` entries in ``root`` (None: no cache); ``counts[kind] = [hits, misses]``, ``hits`` /
+    ``misses`` those of the whole-pipeline entries."""
 
     def __init__(self, root: Optional[str]) -> None:
         self.root = root
-        self.hits = 0
-        self.misses = 0
+        self.counts: Dict[str, List[int]] = {"pipeline": [0, 0], "network": [0, 0]}
         if root:
             os.makedirs(root, exist_ok=True)
+
+    @property
+    def hits(self) -> int:
+        return self.counts["pipeline"][0]
+
+    @property
+    def misses(self) -> int:
+        return self.counts["pipeline"][1]
 
     def path(self, kind: str, key: str) -> Optional[str]:
         return os.path.join(self.root, "%s_%s.npz" % (kind, key[:32])) if self.root else None
 
     def get(self, kind: str, key: str, lengths: Sequence[int]) -> Optional[List[List[Output]]]:
         path = self.path(kind, key)
+        count = self.counts.setdefault(kind, [0, 0])
         if path is None or not os.path.isfile(path):
-            self.misses += 1
+            count[1] += 1
             return None
         try:
             out = unpack(path)
         except (OSError, ValueError, KeyError):  # a truncated / foreign file: recompute
             out = None
         if out is None or [len(s) for s in out] != list(lengths):
-            self.misses += 1
+            count[1] += 1
             return None
-        self.hits += 1
+        count[0] += 1
         return out
 
     def put(self, kind: str, key: str, outputs: Sequence[Sequence[Output]]) -> None:
