@@ -54,6 +54,14 @@ def test_modifiers_go_before_the_tracker_and_are_not_repeated():
                                                                "veto_denoised"]
 
 
+def test_the_old_best_keeps_its_own_network():
+    own = package_path(report.OLD_BEST_CHECKPOINT)
+    assert report.report_checkpoint("veto_denoised", "/x/final.safetensors") == own
+    assert report.report_checkpoint("veto_denoised+map", "/x/final.safetensors") == own
+    assert report.report_checkpoint("dr_spaam", "/x/final.safetensors") == "/x/final.safetensors"
+    assert report.report_checkpoint("veto_denoised+track", None) is None  # another pipeline than the old best
+
+
 def test_parse_ablation_needs_label_and_an_existing_file(tmp_path):
     f = tmp_path / "a.safetensors"
     f.write_bytes(b"x")

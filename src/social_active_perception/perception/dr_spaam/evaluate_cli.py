@@ -210,7 +210,8 @@ def full_report(argv: Sequence[str]) -> None:
     ap.add_argument("--ablation", nargs="+", default=[], metavar="LABEL=PATH",
                     help="checkpoints of the ablation table (run in the default pipeline)")
     ap.add_argument("--parts", nargs="+", default=list(report.PARTS), choices=report.PARTS)
-    ap.add_argument("--quick", action="store_true", help="smoke size (prints; writes docs only with --results)")
+    ap.add_argument("--quick", action="store_true", help="smoke size on a training bag (positive_6, unless --bag): "
+                    "never the evaluation bag; prints, writes docs only with --results")
     ap.add_argument("--bag", default=None, help="labelled bag instead of the evaluation bag (smoke tests: a training "
                     "bag); docs are then written only with --results")
     ap.add_argument("--scan-topic", default=data.EVAL_SCAN_TOPIC)
@@ -244,6 +245,8 @@ def full_report(argv: Sequence[str]) -> None:
     if args.checkpoint:
         load_detector(args.checkpoint, "--checkpoint")
     ablation = parse_ablation(args.ablation)
+    if args.quick and not args.bag:  # a smoke test never looks at the evaluation bag
+        args.bag = data.real_path(data.TRAINING_DIR, "positive_6_extracted.bag")
     if args.bag:
         data.check_bag_path(args.bag)
     names = args.pipelines or report.default_pipelines(report.default_name())

@@ -41,6 +41,7 @@ from social_active_perception.perception.pipeline import (
     DEFAULT_CONFIG_PATH,
     PerceptionPipeline,
     PipelineConfig,
+    resolve_package_file,
 )
 
 from . import data, evaluation, metrics, real_sets, sim_scans
@@ -50,6 +51,9 @@ FLOOR = "geometric"
 """The floor every detector row is compared with (issue 15: a leg_detector-style segmenter, no learning)."""
 OLD_BEST = "veto_denoised"
 """The shipped best pipeline before the pipeline work (issue 15's table)."""
+OLD_BEST_CHECKPOINT = "models/dr_spaam_w0125_s4.safetensors"
+"""Its network: the report runs :data:`OLD_BEST` (and its ``+map`` variant) with this checkpoint whatever
+``--checkpoint`` says, so the row stays the old shipped best (when the file exists)."""
 GOAL_METRIC = "voc_ap_0.5"
 """The metric every goal is checked on (the issue's independent scorer)."""
 SIM_VARIANTS: Dict[str, Tuple[Optional[str], Optional[str]]] = {
@@ -114,6 +118,16 @@ def unique(names: Sequence[str]) -> List[str]:
         if n not in out:
             out.append(n)
     return out
+
+
+def report_checkpoint(name: str, checkpoint: Optional[str]) -> Optional[str]:
+    """The checkpoint the report runs pipeline ``name`` with: :data:`OLD_BEST_CHECKPOINT` for the old best
+    (:data:`OLD_BEST`, with or without ``+map``), else ``checkpoint`` (None: the pipeline's own)."""
+    if name.replace("+map", "") == OLD_BEST:
+        path = resolve_package_file(OLD_BEST_CHECKPOINT)
+        if os.path.isfile(path):
+            return path
+    return checkpoint
 
 
 def build(name: str, checkpoint: Optional[str] = None) -> PerceptionPipeline:
@@ -484,10 +498,12 @@ def _run(p: PerceptionPipeline, seqs: Sequence[RunSequence], cache: OutputCache,
         return run_pipeline(p, seqs, cache, progress=b.update)
 
 
-def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ablation: Sequence[Tuple[str, str]] = (),
-               sizes: Optional[Sizes] = None, bag: Optional[str] = None, scan_topic: str = data.EVAL_SCAN_TOPIC,
-               gt_topic: str = data.EVAL_GT_TOPIC, fov: Optional[Tuple[float, float]] = None, parts: Sequence[str] = PARTS, cache_dir: Optional[str] = None,
-               progress: bool = True, goal_pipeline: Optional[str] = None, log: Any = None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None,
+               ablation: Sequence[Tuple[str, str]] = (), sizes: Optional[Sizes] = None, bag: Optional[str] = None,
+               scan_topic: str = data.EVAL_SCAN_TOPIC, gt_topic: str = data.EVAL_GT_TOPIC,
+               fov: Optional[Tuple[float, float]] = None, parts: Sequence[str] = PARTS,
+               cache_dir: Optional[str] = None, progress: bool = True, goal_pipeline: Optional[str] = None,
+               log: Any = None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """Run the report's parts; returns ``(numbers, curves)``: the JSON-able numbers and the real-span
     PR curves (DR-SPAAM protocol) per pipeline."""
     sizes = sizes or Sizes()
@@ -496,11 +512,12 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
     bar = Progress(progress)
     default = default_name()
     goal_pipeline = goal_pipeline or default
-    names = unique(list(pipelines) + [FLOOR])  # the floor is always measured (the ratios)
-    pipes = {n: build(n, checkpoint) for n in names}
+    names = unique(list(pipelines) + [goal_pipeline, FLOOR])  # the floor is always measured (the ratios)
+    pipes = {n: build(n, report_checkpoint(n, checkpoint)) for n in names}
     numbers: Dict[str, Any] = {"default_pipeline": default, "goal_pipeline": goal_pipeline, "floor": FLOOR,
                                "goal_metric": GOAL_METRIC, "pipelines": names, "sizes": dict(vars(sizes))}
-    ck = next((p for p in pipes.values() if p.config.detector_kind == "dr_spaam"), None)
+    ck = next((p for n, p in pipes.items() if p.config.detector_kind == "dr_spaam" and n.replace("+map", "") != OLD_BEST),
+              None)
     if ck is not None:
         numbers["checkpoint"] = {"path": str(ck.config.detector["checkpoint"]), "sha256": checkpoint_sha(ck)}
     curves: Dict[str, Any] = {}
@@ -510,8 +527,8 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
         real = real_set(bag, scan_topic, gt_topic, fov, sizes.real_scans)
         first, last = real.span
         numbers["real"] = {"bag": real.name, "evaluation_bag": real.evaluation_bag, "fov_deg": list(real.fov or []),
-                           "span": [first, last], "scans": {"whole": len(real.items), "span": last - first + 1}, "poses": real.poses,
-                           "pipelines": {}}
+                           "span": [first, last], "scans": {"whole": len(real.items), "span": last - first + 1},
+                           "poses": real.poses, "pipelines": {}}
     if "real" in parts and real is not None:
         for n in names:
             p = pipes[n]
@@ -553,7 +570,7 @@ def run_report(pipelines: Sequence[str], *, checkpoint: Optional[str] = None, ab
         seqs = clutter_sequences(ceps, cfg.angles(), float(cfg.range_min), float(cfg.range_max))
         numbers["clutter"] = {"worlds": worlds, "episodes": len(ceps), "pipelines": {}}
         for n in unique([m for b in names for m in (b, with_modifier(b, "map"))]):
-            p = pipes.get(n) or build(n, checkpoint)
+            p = pipes.get(n) or build(n, report_checkpoint(n, checkpoint))
             outs = _run(p, seqs, cache, bar, "clutter")
             people = [[xy[conf >= p.config.conf_thresh] for xy, conf in o] for o in outs]
             numbers["clutter"]["pipelines"][n] = evaluation.clutter_counts(people, ceps)
@@ -630,13 +647,14 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
              "env and `detect_bag` run). Default pipeline (`default:` in config/perception.yaml): `%s`; network "
              "checkpoint `%s` (sha256 %s). `+track` = the multi-person tracker's output (tracks associated in the "
              "scan, with the track confidence); `%s` = the floor (jump segmentation, leg width / point count, leg "
-             "pairing; no learning); `%s` = the shipped best before the pipeline work. **Headline: VOC AP0.5** "
+             "pairing; no learning); `%s` = the shipped best before the pipeline work (veto fusion with the leg "
+             "classifier, always with its own network `%s`). **Headline: VOC AP0.5** "
              "(greedy matching in confidence order within 0.5 m, interpolated precision: the issue's independent "
              "scorer); beside it the DR-SPAAM protocol AP0.5 (Hungarian matching per scan, area under the PR curve). "
              "P / R at each pipeline's own threshold (`conf_thresh`), matched within 0.5 m."
              % (command, fmt(numbers.get("seconds"), 0), numbers.get("date", "?"), numbers.get("cache", {}).get("hits", 0),
                 sum(numbers.get("cache", {}).get(k, 0) for k in ("hits", "misses")) or "?", numbers.get("default_pipeline"),
-                ck.get("path", "-"), str(ck.get("sha256", "-"))[:12], FLOOR, OLD_BEST), ""]
+                ck.get("path", "-"), str(ck.get("sha256", "-"))[:12], FLOOR, OLD_BEST, OLD_BEST_CHECKPOINT), ""]
     goals = numbers.get("goals") or []
     if goals:
         lines += ["### Goals of issue 15 (pipeline `%s`, %s)" % (numbers.get("goal_pipeline"), GOAL_METRIC), ""]
