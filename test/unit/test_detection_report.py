@@ -260,7 +260,8 @@ def test_tables_format_the_numbers():
 
 def test_section_names_its_sets_and_command():
     n = _numbers()
-    n.update(default_pipeline="p", goal_pipeline="p", goals=report.goal_rows(n, "p"), seconds=12.0, date="2026-01-01")
+    n.update(default_pipeline="p", goal_pipeline="p", goals=report.goal_rows(n, "p"), seconds=12.0, date="2026-01-01",
+             sizes={"thesis_duration": 8.0}, thesis={"no_people": {"episodes": 2, "pipelines": {"p": {"fp": 3}}}})
     text = "\n".join(report.section_lines(n, "scripts/evaluate_detector --x"))
     assert text.startswith("## Detection\n")
     assert "`scripts/evaluate_detector --x` (12 s" in text
@@ -268,4 +269,5 @@ def test_section_names_its_sets_and_command():
                  "### Simulated, held-out worlds", "### Leg-like clutter on generated test worlds"):
         assert head in text
     assert "scans 3-9 (7 scans" in text
+    assert "#### 4.4.2 (no people): `no_people`, 2 episodes" in text and "8.0 s per episode" in text
     assert [line for line in text.splitlines() if line.startswith("## ")] == ["## Detection"]  # one section only

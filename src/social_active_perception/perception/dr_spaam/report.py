@@ -75,16 +75,16 @@ class Sizes:
     """How much data each part uses (``--quick``: :meth:`quick`)."""
 
     real_scans: Optional[int] = None  # None = every scan of the bag
-    sim_seeds: int = 6
-    sim_duration: float = 5.0
+    sim_seeds: int = 5  # episodes per held-out world, simulator variant and laser
+    sim_duration: float = 4.0
     sim_eval_every: int = 2
     sim_warmup: int = 8
     clutter_count: int = 5  # test seeds per family
     clutter_poses: int = 3
     clutter_scans: int = 12
     tune_sequences: Optional[int] = None  # None = all composite sequences
-    thesis_seeds: int = 5  # chapter-4 scenes: episodes per scene (simple_office: 2 from the start + this many random)
-    thesis_duration: float = 10.0
+    thesis_seeds: int = 3  # chapter-4 scenes: episodes per scene (simple_office: 2 from the start + this many random)
+    thesis_duration: float = 8.0
 
     @classmethod
     def quick(cls) -> Sizes:
@@ -720,9 +720,10 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     if thesis:
         lines += ["### Thesis Tables 4.1 / 4.2 in the simulator (chapter-4 scenes)", "",
                   "TIAGo laser, plain simulator, robot at the world's start pose (thesis 4.4), people moving; simple_office "
-                  "also from random poses. One scan in 5 scored after 0.5 s; ground truth and don't-care as above. "
+                  "also from random poses; %s s per episode, one scan in 5 scored after 0.5 s; ground truth and don't-care "
+                  "as above. "
                   "Confidence >= the pipeline's threshold, matched within 0.5 m, TN = 0, so accuracy = TP / (TP + FP + "
-                  "FN) as in the thesis tables.", ""]
+                  "FN) as in the thesis tables." % numbers.get("sizes", {}).get("thesis_duration", "?"), ""]
         for w, ent in thesis.items():
             title, t_only, t_hyb = THESIS_SCENES.get(w, (w, "-", "-"))
             lines += ["#### %s: `%s`, %d episodes" % (title, w, ent["episodes"]), "",
