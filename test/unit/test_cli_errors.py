@@ -88,12 +88,16 @@ def test_detect_bag_writes_chunks_as_it_goes_and_keeps_them_when_interrupted(fil
         inner = real(name, checkpoint, classifier)
         calls = []
 
-        def pipeline(*args):
-            calls.append(1)
-            if len(calls) == 8:
-                raise KeyboardInterrupt
-            return inner(*args)
-        return pipeline
+        class Interrupted:  # the pipeline, interrupted at its 8th scan
+            needs_pose = inner.needs_pose
+            set_pose = inner.set_pose
+
+            def __call__(self, *args):
+                calls.append(1)
+                if len(calls) == 8:
+                    raise KeyboardInterrupt
+                return inner(*args)
+        return Interrupted()
 
     monkeypatch.setattr(evaluate_cli, "load_pipeline", load)
     with pytest.raises(SystemExit) as err:

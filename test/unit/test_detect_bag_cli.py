@@ -39,3 +39,22 @@ def test_detect_bag_writes_one_line_per_scan_from_bag_and_zip(tmp_path):
     stamps = [r["stamp"] for r in a]
     assert stamps == sorted(stamps)
     assert sum(len(r["detections"]) for r in a) > 0  # three people stand in front of the robot
+
+
+def test_detect_bag_gives_a_tracking_pipeline_each_scans_stamp_and_pose(tmp_path):
+    from social_active_perception.perception.dr_spaam import data
+
+    path, _ = _bag(tmp_path)
+    out = str(tmp_path / "t.jsonl")
+    evaluate_cli.detect_main([path, "--scan-topic", "/scan_raw", "--pipeline", "geometric+track", "--out", out])
+    got = [json.loads(line) for line in open(out, encoding="utf-8")]
+    scans = list(data.iter_scans(path, "/scan_raw"))
+    poses, source = data.laser_poses(path, scans)
+    assert "tf" in source and poses.shape == (len(scans), 3)
+    p = evaluate_cli.make_pipeline("geometric+track")
+    for rec, s, pose in zip(got, scans, poses):  # the same as the pipeline run by hand with stamp and pose
+        p.set_pose(pose, s.stamp)
+        xy, conf = p(s.ranges, s.angles, s.range_min, s.range_max)
+        np.testing.assert_allclose(np.asarray(rec["detections"], dtype=float).reshape(-1, 3)[:, 2],
+                                   np.round(conf, 4), atol=1e-4)
+    assert sum(len(r["detections"]) for r in got) > 0

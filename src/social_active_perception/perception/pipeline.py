@@ -100,6 +100,11 @@ def pipeline_names(config: Any = None) -> List[str]:
     return sorted(cfg.get("pipelines") or {}) + ["%s_%s" % (k, p) for k in COMPOSED_KINDS for p in sorted(lc.PRESETS)]
 
 
+def default_pipeline_name(config: Any = None) -> str:
+    """The ``default:`` pipeline of ``config`` (default config/perception.yaml)."""
+    return str(_load(config).get("default") or "")
+
+
 def _load(config: Any) -> Dict[str, Any]:
     if isinstance(config, dict):
         return config

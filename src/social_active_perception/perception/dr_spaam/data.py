@@ -429,6 +429,18 @@ def _yaw(q: Any) -> float:
     return float(np.arctan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
 
 
+def laser_poses(path: str, scans: Sequence[Scan], fixed_frame: str = "odom") -> Tuple[np.ndarray, str]:
+    """``(poses (T, 3), source)``: :func:`scan_poses` from the bag's tf, or, when the bag's tf does not
+    reach ``fixed_frame`` (the training bags have none), scan-matching odometry of the scans
+    themselves (perception/scan_odometry.py)."""
+    try:
+        return scan_poses(path, scans, fixed_frame), "the bag's %s tf" % fixed_frame
+    except KeyError:
+        from social_active_perception.perception.scan_odometry import odometry_poses
+
+        return odometry_poses(list(scans))[0], "scan-matching odometry (no %s tf in the bag)" % fixed_frame
+
+
 def scan_poses(path: str, scans: Sequence[Scan], fixed_frame: str = "odom") -> np.ndarray:
     """Planar pose ``(x, y, yaw)`` of each scan's frame in ``fixed_frame`` at its stamp: (T, 3).
 
@@ -437,6 +449,8 @@ def scan_poses(path: str, scans: Sequence[Scan], fixed_frame: str = "odom") -> n
     odometry runs at ~100 Hz). Raises KeyError when the chain does not reach ``fixed_frame``.
     """
     topics = [t for t in ("/tf", "/tf_static") if t in bag_topics(path)]
+    if "/tf" not in topics:
+        raise KeyError("no /tf in %s" % path)
     links: Dict[str, Tuple[str, List[float], List[Tuple[float, float, float]]]] = {}
     for _, _, _, msg in read_messages(path, topics):
         for tr in msg.transforms:

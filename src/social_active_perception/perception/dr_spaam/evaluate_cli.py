@@ -37,7 +37,11 @@ from social_active_perception.cli_io import ChunkedJsonlWriter, check_output_pat
 from social_active_perception.config_checks import PROBABILITY, ConfigError, error_line, integer, number
 from social_active_perception.io_utils import atomic_write_text, package_path, replace_markdown_section
 from social_active_perception.perception import leg_classifier as lc
-from social_active_perception.perception.pipeline import PerceptionPipeline, pipeline_names
+from social_active_perception.perception.pipeline import (
+    PerceptionPipeline,
+    default_pipeline_name,
+    pipeline_names,
+)
 
 from . import data, evaluation, metrics
 from .detector import Detector
@@ -49,11 +53,13 @@ BARE_KINDS = ("hybrid", "gated", "veto", "template")
 """Pipeline names that take their leg classifier preset from ``--classifier`` (``<kind>_<preset>``)."""
 
 
-def make_pipeline(name: str, checkpoint: Optional[str] = None, classifier: str = "thesis",
+def make_pipeline(name: Optional[str], checkpoint: Optional[str] = None, classifier: str = "thesis",
                   device: str = "cpu") -> PerceptionPipeline:
     """Pipeline by CLI name: any config/perception.yaml pipeline (``perception/pipeline.py``: YAML names,
     ``<kind>_<preset>``, ``+static`` / ``+map`` / ``+track``); a bare ``hybrid`` / ``gated`` / ``veto`` /
-    ``template`` takes ``classifier``; ``checkpoint`` replaces the pipeline's network."""
+    ``template`` takes ``classifier``; ``checkpoint`` replaces the pipeline's network; None = the
+    config's ``default:``."""
+    name = name or default_pipeline_name()
     base, plus, mods = name.partition("+")
     if base in BARE_KINDS:
         name = "%s_%s%s%s" % (base, classifier, plus, mods)
@@ -95,19 +101,20 @@ def _evaluate_one(argv: Sequence[str]) -> None:
     ap.add_argument("--assign", default="latest_before", choices=("latest_before", "order", "nearest_stamp"))
     ap.add_argument("--fov-min", type=float, default=None, help="deg; with --fov-max restricts dets and GT")
     ap.add_argument("--fov-max", type=float, default=None)
-    ap.add_argument("--pipeline", default="hybrid", metavar="NAME",
-                    help="config/perception.yaml pipeline (%s; bare hybrid/gated/veto/template take --classifier; "
-                         "modifiers +static, +map, +track)" % ", ".join(pipeline_names()))
+    ap.add_argument("--pipeline", default=None, metavar="NAME",
+                    help="config/perception.yaml pipeline (default: its default:, %s; %s; bare hybrid/gated/veto/template "
+                         "take --classifier; modifiers +static, +map, +track, +fuse)" % (default_pipeline_name(), ", ".join(pipeline_names())))
     ap.add_argument("--classifier", default="thesis", choices=sorted(lc.PRESETS), help="leg classifier preset")
     ap.add_argument("--checkpoint", default=None)
-    ap.add_argument("--conf-thresh", type=float, default=evaluation.CONF_THRESH)
+    ap.add_argument("--conf-thresh", type=float, default=None, help="default: the pipeline's own conf_thresh")
     ap.add_argument("--span", default="whole", choices=evaluation.SPANS,
                     help="whole = every scan; annotated = only the scans from the first to the last annotated one "
                          "(the scans outside have no annotation at all)")
     ap.add_argument("--json", default=None, help="write the numbers to this JSON file")
     ap.add_argument("--png", default=None, help="write the PR curve (0.5 m) to this PNG")
     args = ap.parse_args(list(argv))
-    PROBABILITY.check("--conf-thresh", args.conf_thresh)
+    if args.conf_thresh is not None:
+        PROBABILITY.check("--conf-thresh", args.conf_thresh)
     for flag, value in (("--fov-min", args.fov_min), ("--fov-max", args.fov_max)):
         number(ge=-360, le=360, allow_none=True).check(flag, value)
     import torch
@@ -122,7 +129,9 @@ def _evaluate_one(argv: Sequence[str]) -> None:
     poses = None
     if p.needs_pose:
         with data.bag_file(args.bag) as path:
-            poses = data.scan_poses(path, [it.scan for it in items])
+            poses, _ = data.laser_poses(path, [it.scan for it in items])
+    if args.conf_thresh is None:
+        args.conf_thresh = p.config.conf_thresh
     scored = evaluation.evaluate_real_bag([p], items, fov, poses)[p.name]
     span = "all scans"
     if args.span == "annotated":
@@ -445,7 +454,7 @@ def load_detector(path: str, flag: str = "--checkpoint") -> Detector:
         raise ConfigError("%s %s: cannot load: %s" % (flag, path, error_line(e))) from e
 
 
-def load_pipeline(name: str, checkpoint: Optional[str], classifier: str = "thesis") -> PerceptionPipeline:
+def load_pipeline(name: Optional[str], checkpoint: Optional[str], classifier: str = "thesis") -> PerceptionPipeline:
     """:func:`make_pipeline`; what does not load is a ConfigError naming ``--checkpoint`` (a checkpoint
     that does not load) or ``--pipeline`` (an unknown name, a bad pipeline config)."""
     from social_active_perception.weights import WeightsError
@@ -470,9 +479,9 @@ def detect_bag(argv: Optional[List[str]] = None) -> None:
     ap = argparse.ArgumentParser(prog="detect_bag", description="detections of every scan of a bag -> JSONL")
     ap.add_argument("bag")
     ap.add_argument("--scan-topic", required=True)
-    ap.add_argument("--pipeline", default="hybrid", metavar="NAME",
-                    help="config/perception.yaml pipeline (%s; bare hybrid/gated/veto/template take --classifier; "
-                         "modifiers +static, +map, +track)" % ", ".join(pipeline_names()))
+    ap.add_argument("--pipeline", default=None, metavar="NAME",
+                    help="config/perception.yaml pipeline (default: its default:, %s; %s; bare hybrid/gated/veto/template "
+                         "take --classifier; modifiers +static, +map, +track, +fuse)" % (default_pipeline_name(), ", ".join(pipeline_names())))
     ap.add_argument("--classifier", default="thesis", choices=sorted(lc.PRESETS), help="leg classifier preset")
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--conf-thresh", type=float, default=0.0)
@@ -501,7 +510,14 @@ def _detect_scans(p: Any, bag: str, args: Any, total: int) -> int:
         bar = tqdm(total=total, unit="scan", desc="detect_bag", disable=True if args.no_progress else None,
                    mininterval=1.0, file=sys.stderr)
         try:
-            for s in data.iter_scans(bag, args.scan_topic):  # loop over scans
+            scans: Any = data.iter_scans(bag, args.scan_topic)
+            poses = None
+            if p.needs_pose:  # the temporal stages need every scan's pose in a fixed frame first
+                scans = list(scans)
+                poses, source = data.laser_poses(bag, scans)
+                sys.stderr.write("detect_bag: laser poses from %s\n" % source)
+            for k, s in enumerate(scans):  # loop over scans
+                p.set_pose(None if poses is None else poses[k], s.stamp)
                 xy, conf = p(s.ranges, s.angles, s.range_min, s.range_max)
                 keep = np.asarray(conf) >= args.conf_thresh
                 dets = [[round(float(x), 4), round(float(y), 4), round(float(c), 4)]
