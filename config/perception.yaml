@@ -39,6 +39,7 @@ pipelines:
   recommended:                # issue 15's choice (tune sets only): the real-data network, confidences fused with the tracker's
     detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms (models/README.md)
     tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
+    map_prior: {enabled: true}  # detections on the map's occupied cells lose confidence (no map / no localisation: off)
     output: fused             # per-scan detections, confidence = mean of the detector's and the track's
     conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
   drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")

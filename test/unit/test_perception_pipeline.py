@@ -126,6 +126,10 @@ def test_map_prior_scales_detections_on_occupied_cells():
     assert c[0] == pytest.approx(0.0) and c[1] == pytest.approx(0.9) and 0.0 < c[2] < 0.9
     # without a map pose (no localisation) the prior does nothing
     assert p.process(r, A, 0.05, 25.0).candidates_conf.tolist() == [0.9, 0.9, 0.9]
+    # a pipeline without the map prior ignores a map it is handed (the experiments hand it to every pipeline)
+    off = PerceptionPipeline.from_config("dr_spaam", detector=Fixed(det.xy, det.conf))
+    off.set_map(grid)
+    assert off.process(r, A, 0.05, 25.0, map_pose=(0.0, 0.0, 0.0)).candidates_conf.tolist() == [0.9, 0.9, 0.9]
 
 
 def test_bad_scans_give_empty_outputs_with_a_reason():

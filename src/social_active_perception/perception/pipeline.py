@@ -391,9 +391,11 @@ class PerceptionPipeline:
             self.tracker.reset()
 
     def set_map(self, grid: Any) -> None:
-        """The robot's map (:class:`..navigation.grid.OccupancyGrid`, ``map`` frame) for the map prior."""
+        """The robot's map (:class:`..navigation.grid.OccupancyGrid`, ``map`` frame) for the map prior;
+        ignored unless ``map_prior/enabled`` (callers may hand every pipeline the map)."""
         self._map = grid
-        self._map_occupied = None if grid is None else grid.occupied_mask(unknown_is_occupied=False)
+        use = grid is not None and bool(self.config.map_prior.get("enabled"))
+        self._map_occupied = grid.occupied_mask(unknown_is_occupied=False) if use else None
 
     # ------------------------------------------------------------------ one scan
     def process(self, ranges: Any, angles: Any, range_min: float, range_max: float, stamp: float = 0.0,
