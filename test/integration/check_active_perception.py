@@ -88,7 +88,7 @@ class TestActivePerception(unittest.TestCase):
             for u, w, p in zip(d.utilities, d.weighted_utilities, d.priorities):
                 if abs(u) < 1e300:
                     self.assertAlmostEqual(w, u * p, places=6)
-            self.assertEqual(max(range(3), key=lambda k: d.weighted_utilities[k]), d.action)
+            self.assert_eq_5_18(d)
             self.assertEqual(d.goal.header.frame_id, "map")
         xs = [p[0] for p in self.odom]
         ys = [p[1] for p in self.odom]
@@ -100,6 +100,22 @@ class TestActivePerception(unittest.TestCase):
         self.assertLess(self.confirmed_at, float(rospy.get_param("~confirm_within", 60.0)))
         self.assertTrue(self.wait(lambda: any(d.people_detected >= 1 for d in self.decisions), wall),
                         "no policy step counted a detected person")
+
+    def assert_eq_5_18(self, d):
+        """The action is Eq 5.18's argmax of the weighted utilities, unless the preset's map-aware goals
+        (``social``: feasible_goals) found no feasible goal for the argmax group and took the next best
+        action that has one; the step log says so (``thesis_action`` = the argmax, ``fallback`` why)."""
+        argmax = max(range(3), key=lambda k: d.weighted_utilities[k])
+        if d.action == argmax:
+            return
+        path = rospy.get_param(rospy.get_param("~policy_node", "/active_perception_policy") + "/log_file")
+        self.assertTrue(self.wait(lambda: any(r["step"] == d.step for r in self._log_records(path)), 30.0),
+                        "step %d: action %d is not the argmax %d and was not logged" % (d.step, d.action, argmax))
+        rec = next(r for r in self._log_records(path) if r["step"] == d.step)["decision"]
+        self.assertEqual(rec["thesis_action"], argmax, rec)
+        self.assertEqual(rec["action"], d.action, rec)
+        self.assertTrue(rec["fallback"].startswith("no feasible goal"), rec)
+        self.assertGreater(d.weighted_utilities[d.action], -1e300, "the fallback chose an action without a group")
 
     def test_2_loop_survives_a_detector_restart(self):
         n_dec = len(self.decisions)
