@@ -19,8 +19,8 @@
        doc="the thesis' hybrid: true = pipeline hybrid_PRESET (the network on scan_likely of `preset`), false = `pipeline`"/>
   <arg name="checkpoint" default="" doc="detector checkpoint (relative to the package, or absolute); '' = the pipeline's"/>
   <arg name="conf_thresh" default="" doc="minimum confidence of a published detection; '' = the pipeline's (thesis 0.35)"/>
-  <arg name="static_scene" default="false"
-       doc="pipeline option: scale confidences down on static scene (occupancy-age grid in odom from tf; a person standing still 2 s becomes scene too)"/>
+  <arg name="static_scene" default=""
+       doc="pipeline option: true | false, scale confidences down on static scene (occupancy-age grid in odom from tf; a person standing still 2 s becomes scene too); '' = the pipeline's"/>
   <arg name="veto_preset" default=""
        doc="pipeline option: a leg classifier preset whose groups longer than 1 m (walls) veto detections (late fusion, docs/RESULTS.md veto_*); empty = the pipeline's fusion"/>
   <arg name="respawn" default="false" doc="restart the perception nodes if they die"/>
@@ -37,7 +37,7 @@
     <param name="pipeline" value="$(eval ('hybrid_' + arg('preset')) if arg('hybrid') else arg('pipeline'))" type="str"/>
     <param if="$(eval arg('checkpoint') != '')" name="checkpoint" value="$(arg checkpoint)" type="str"/>
     <param if="$(eval arg('conf_thresh') != '')" name="conf_thresh" value="$(arg conf_thresh)" type="double"/>
-    <param name="static_scene" value="$(arg static_scene)"/>
+    <param if="$(eval arg('static_scene') != '')" name="static_scene" value="$(arg static_scene)" type="bool"/>
     <param name="veto_preset" value="$(arg veto_preset)" type="str"/>
     <remap from="scan" to="$(arg scan)"/>
   </node>

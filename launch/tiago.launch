@@ -7,8 +7,9 @@
        roslaunch social_active_perception tiago.launch dry_run:=true           (perceive + decide only)
        roslaunch social_active_perception tiago.launch rviz:=true              (also RViz on this display)
        roslaunch social_active_perception tiago.launch record:=true record_out:=/tmp/run1   (headless MP4)
+       roslaunch social_active_perception tiago.launch dry_run:=true pipeline:=geometric    (the floor)
      Nodes: leg_classifier (scan -> scan_likely, scan_undefined, points_likely, points_undefined),
-     the detector (perception.launch: detections), active_perception_policy (policy/decision,
+     the detector (perception.launch: detections of the config/perception.yaml pipeline `pipeline`), active_perception_policy (policy/decision,
      policy/goal, policy/clusters, policy/memory, policy/status; goals to move_base unless dry_run,
      and only when policy/goal_safety.py allows; policy/pause pauses). -->
 <launch>
@@ -22,18 +23,25 @@
   <arg name="preset" default="social"
        doc="config/policy.yaml preset: social (Table 5.23 distances + map-aware goals: goals land in free, reachable space of PAL's map) | thesis_examples | table_5_23 | social_confirm_auto | ..."/>
 
-  <!-- Perception pipeline. The floor (measured against fake_tiago.launch, README TIAGo section):
-       classifier preset approach (the thesis preset's 0.01 m grouping finds no leg beyond ~2 m with
-       TIAGo's 1/3 deg beams) and DR-SPAAM on the raw scan (hybrid:=false; the hybrid feeds it the
-       classifier's near-empty scan_likely). These arguments go to perception.launch only, so
-       naming one pipeline of config/perception.yaml later replaces this block and the include. -->
-  <arg name="classifier_preset" default="approach" doc="leg classifier preset: approach | thesis | adaptive | denoised (leg_classifier.PRESETS)"/>
-  <arg name="detector" default="true" doc="start the DR-SPAAM detector"/>
-  <arg name="hybrid" default="false" doc="detector input: false = the raw scan; true = scan_likely (thesis hybrid)"/>
-  <arg name="checkpoint" default="models/dr_spaam_w0125_s4.safetensors" doc="detector checkpoint (relative to the package, or absolute)"/>
-  <arg name="conf_thresh" default="0.35" doc="minimum detection confidence (thesis 0.35)"/>
-  <arg name="static_scene" default="false" doc="detector option: scale confidences down on static scene (perception.launch)"/>
-  <arg name="veto_preset" default="" doc="detector option with hybrid:=false: leg classifier preset whose long groups veto detections (perception.launch); empty = off"/>
+  <!-- Perception. The detector (dr_spaam_node) runs ONE pipeline of config/perception.yaml, named by
+       `pipeline`; '' = that file's `default:` (the recommended pipeline, whichever it names), so the
+       robot runs what the evaluation recommends without an edit here. The leg classifier's preset
+       `classifier_preset` gives the LIKELY / UNDEFINED clouds (points_likely / points_undefined) the
+       policy and RViz use. The floor (README TIAGo section): pipeline:=geometric (no learning), or
+       classifier_preset:=approach (the default) with pipeline:=dr_spaam (DR-SPAAM on the raw scan).
+       The thesis' hybrid is pipeline:=thesis (or hybrid_<classifier preset>); the thesis classifier
+       preset's 0.01 m grouping finds no leg beyond ~2 m with TIAGo's 1/3 deg beams. -->
+  <arg name="pipeline" default=""
+       doc="config/perception.yaml pipeline of the detector (dr_spaam_node ~pipeline): '' = the YAML's default | dr_spaam | drow3 | thesis | leg_pairs | geometric | hybrid_PRESET | gated_PRESET | veto_PRESET | template_PRESET"/>
+  <arg name="classifier_preset" default="approach" doc="leg_classifier_node preset (the LIKELY / UNDEFINED clouds): approach | thesis | adaptive | denoised (leg_classifier.PRESETS)"/>
+  <arg name="detector" default="true" doc="start the detector node (false: only the leg classifier's clouds)"/>
+  <!-- Overrides of single keys of the pipeline ('' = the pipeline's own value). Kept for old command
+       lines; prefer a named pipeline. hybrid:=true = pipeline:=hybrid_<classifier_preset>. -->
+  <arg name="hybrid" default="false" doc="legacy: true = pipeline hybrid_CLASSIFIER_PRESET (the network on the classifier's scan_likely); overrides `pipeline`"/>
+  <arg name="checkpoint" default="" doc="override: detector checkpoint (relative to the package, or absolute); '' = the pipeline's"/>
+  <arg name="conf_thresh" default="" doc="override: minimum confidence of a published detection and of the policy's people; '' = the pipeline's (the policy: 0.35)"/>
+  <arg name="static_scene" default="" doc="override: true | false, scale confidences down on static scene; '' = the pipeline's"/>
+  <arg name="veto_preset" default="" doc="override: leg classifier preset whose long groups veto detections (late fusion); '' = the pipeline's fusion"/>
 
   <arg name="dry_run" default="false" doc="only perceive and publish decisions: no goal is sent to move_base"/>
   <arg name="max_actions" default="20"/>
@@ -64,6 +72,7 @@
     <arg name="scan" value="$(arg scan)"/>
     <arg name="preset" value="$(arg classifier_preset)"/>
     <arg name="detector" value="$(arg detector)"/>
+    <arg name="pipeline" value="$(arg pipeline)"/>
     <arg name="hybrid" value="$(arg hybrid)"/>
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="conf_thresh" value="$(arg conf_thresh)"/>
@@ -79,7 +88,7 @@
     <param name="dry_run" value="$(arg dry_run)"/>
     <param name="max_actions" value="$(arg max_actions)"/>
     <param name="max_time" value="$(arg max_time)"/>
-    <param name="conf_thresh" value="$(arg conf_thresh)"/>
+    <param if="$(eval arg('conf_thresh') != '')" name="conf_thresh" value="$(arg conf_thresh)" type="double"/>
     <param name="log_file" value="$(arg log_file)" type="str"/>
     <param name="map_frame" value="map"/>
     <param name="base_frame" value="base_footprint"/>
