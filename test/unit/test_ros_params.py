@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 rospy = pytest.importorskip("rospy")
 
@@ -74,3 +76,28 @@ def test_build_node_turns_every_start_up_error_into_one_fatal_line_and_exit_2(mo
     assert lines[0].startswith("/n: bad configuration: ")
     assert {"KeyError": "/n/world", "ValueError": "~x", "FileNotFoundError": "/a.yaml",
             "RuntimeError": "RuntimeError: odd"}[type(exc).__name__] in lines[0]
+
+
+VALUES = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(allow_nan=True, allow_infinity=True),
+                   st.text(max_size=4), st.lists(st.integers(), max_size=2))
+
+
+@given(value=VALUES, low=st.floats(-5, 5), width=st.floats(0, 5))
+def test_property_typed_getters_return_a_value_in_bounds_or_one_line_naming_the_parameter(value, low, width):
+    """Whatever is on the parameter server: get_float / get_int return a number within the bounds
+    (recorded in ``used``) or raise ConfigError, one line starting with the parameter's name."""
+    values = {"~p": value}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(rospy, "has_param", lambda key: key in values)
+        mp.setattr(rospy, "get_param", lambda key, *default: values[key] if key in values else default[0])
+        mp.setattr(rospy, "resolve_name", lambda key: "/n/" + key.lstrip("~"))
+        for get, kind in ((lambda p: p.get_float("p", 1.0, ge=low, le=low + width), float),
+                          (lambda p: p.get_int("p", 1, ge=low, le=low + width), int)):
+            reader = rp.ParamReader()
+            try:
+                v = get(reader)
+            except ConfigError as e:
+                assert str(e).startswith("~p must be ") and "\n" not in str(e)
+            else:
+                assert type(v) is kind and math.isfinite(v) and low <= v <= low + width
+                assert reader.used["p"] == v

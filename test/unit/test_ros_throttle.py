@@ -1,7 +1,11 @@
 """FaultLog: throttling per fault kind, with a count of what was suppressed (fake clock, no ROS)."""
 from __future__ import annotations
 
+import re
+
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 pytest.importorskip("rospy")
 
@@ -62,3 +66,30 @@ def test_fault_kind_ignores_numbers():
         "scan has 7000 beams > max_beams 4096: skipped")
     assert fault_kind("wrong length: 5 ranges but 6 angles") != fault_kind("empty scan")
     assert fault_kind("value 1.5e-3 and nan") == "value # and #"
+
+
+EVENTS = st.lists(st.tuples(st.sampled_from(["a", "b", "c"]), st.floats(0.0, 7.0)), max_size=60)
+
+
+@given(events=EVENTS, period=st.floats(0.5, 10.0))
+def test_property_each_kind_is_throttled_alone_and_every_fault_is_counted(events, period):
+    """For any interleaving of kinds (time steps dt >= 0): a kind's line is written exactly when it is
+    its first fault or ``period`` s passed since that kind's last line, whatever the other kinds do;
+    each line counts the faults of its kind dropped since; written + counted + pending = all faults."""
+    clock, lines = Clock(), []
+    faults = FaultLog(period=period, clock=clock, log=lambda level, text: lines.append(text))
+    last, dropped, expected = {}, {}, []
+    for kind, dt in events:
+        clock.t += dt
+        due = kind not in last or clock.t - last[kind] >= period
+        assert faults.warn(kind, kind) is due
+        if due:
+            n = dropped.get(kind, 0)
+            expected.append(kind + (" (%d more '%s' in the last %.0f s)" % (n, kind, clock.t - last[kind]) if n else ""))
+            last[kind], dropped[kind] = clock.t, 0
+        else:
+            dropped[kind] = dropped.get(kind, 0) + 1
+        assert faults.suppressed(kind) == dropped[kind]
+    assert lines == expected
+    counted = sum(int(m.group(1)) for m in (re.search(r"\((\d+) more", t) for t in lines) if m)
+    assert len(lines) + counted + sum(dropped.values()) == len(events)
