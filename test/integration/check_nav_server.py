@@ -200,12 +200,23 @@ class TestNavServer(unittest.TestCase):
             plans = self.plan.since(t0)
             self.assertGreaterEqual(len(plans), 2, "the replan round the obstacle was not published")
             last = path_from_msg(plans[-1])
-            # the new plan keeps the replan's clearance (0.45 m) from the disc's surface, up to the grid
+            # The new plan keeps the replan's clearance (0.45 m) from the disc's surface, up to the grid
             # (a point blocks the cells within 0.45 m of its cell's centre: up to 0.035 m, half a 0.05 m
             # cell's diagonal) and to where the scan sampled the disc (the side a path passes is seen at
-            # grazing beams, 1-2 cm short of the true outline, and from a moving robot): 0.09 m in all
-            # (was 0.06: it failed once at 0.062 short, issue 16's 5-run check) ...
-            self.assertGreater(np.min(np.hypot(last[:, 0] - 4.0, last[:, 1] - 5.0)) - 0.1, 0.45 - 0.09)
+            # grazing beams, 1-2 cm short of the true outline, and from a moving robot): 0.09 m in all.
+            # Except where it starts: the path begins at the robot, which stopped wherever the obstacle
+            # stop left it (0.09 m instead of 0.15 m ahead under load: a start 0.35 m from the surface
+            # failed the old whole-path check in issue 16's 5-run check). So: the path never gets closer
+            # to the disc than its start (up to the tolerance), and once it has the clearance it keeps it.
+            t = np.linspace(0, 1, 20)[:, None]
+            pts = np.concatenate([a + t * (b - a) for a, b in zip(last[:-1, :2], last[1:, :2])] + [last[-1:, :2]])
+            clear = np.hypot(pts[:, 0] - 4.0, pts[:, 1] - 5.0) - 0.1
+            need = 0.45 - 0.09
+            msg = "clearance along the replanned path %s (start %.3f m)" % (np.round(clear[::10], 3), clear[0])
+            self.assertGreaterEqual(clear.min(), min(clear[0], need) - 0.035, msg)  # half a cell diagonal
+            reached = np.flatnonzero(clear >= need)
+            self.assertTrue(reached.size, msg)
+            self.assertGreater(clear[reached[0]:].min(), need - 1e-9, msg)
             # ... and the robot never touched it
             self.assertGreater(self._min_distance_to(t0, 4.0, 5.0) - 0.1, 0.275 + 0.05)
             self.assert_stopped(time.time())
