@@ -40,7 +40,7 @@
   <arg name="hybrid" default="false" doc="legacy: true = pipeline hybrid_CLASSIFIER_PRESET (the network on the classifier's scan_likely); overrides `pipeline`"/>
   <arg name="checkpoint" default="" doc="override: detector checkpoint (relative to the package, or absolute); '' = the pipeline's"/>
   <arg name="conf_thresh" default="" doc="override: minimum confidence of a published detection and of the policy's people; '' = the pipeline's (the policy: 0.35)"/>
-  <arg name="static_scene" default="" doc="override: true | false, scale confidences down on static scene; '' = the pipeline's"/>
+  <arg name="static_scene" default="false" doc="override: true = scale confidences down on static scene; false = the pipeline's own"/>
   <arg name="veto_preset" default="" doc="override: leg classifier preset whose long groups veto detections (late fusion); '' = the pipeline's fusion"/>
 
   <arg name="dry_run" default="false" doc="only perceive and publish decisions: no goal is sent to move_base"/>

@@ -89,8 +89,8 @@ def test_tiago_launch_pipeline_argument_reaches_the_detector(argv, pipeline):
 
 
 def test_tiago_launch_overrides_are_set_only_when_given():
-    p = _params(TIAGO, "static_scene:=false", "checkpoint:=models/drow3_w0125_s4.safetensors", "conf_thresh:=0.5")
-    assert p["/dr_spaam/static_scene"] is False
+    p = _params(TIAGO, "static_scene:=true", "checkpoint:=models/drow3_w0125_s4.safetensors", "conf_thresh:=0.5")
+    assert p["/dr_spaam/static_scene"] is True
     assert p["/dr_spaam/checkpoint"] == "models/drow3_w0125_s4.safetensors"
     assert p["/dr_spaam/conf_thresh"] == 0.5 and p["/active_perception_policy/conf_thresh"] == 0.5
 
