@@ -16,9 +16,9 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from social_active_perception.io_utils import atomic_write_text, package_path, write_markdown_section  # noqa: E402
+from social_active_perception.io_utils import atomic_write_text, package_path, write_markdown_section
 
 TITLE = "## Threshold choice (tune sets)"
 
