@@ -143,6 +143,13 @@ def test_the_installed_package_finds_its_data_in_share(install_space, tmp_path):
     assert out[2] == "social_active_perception.dr_spaam.v1"
 
 
+def _default_checkpoint() -> str:
+    """The package-relative checkpoint of config/perception.yaml's ``default:`` pipeline."""
+    from social_active_perception.perception.pipeline import DEFAULT_CONFIG_PATH, PipelineConfig
+
+    return str(PipelineConfig.from_config(None, DEFAULT_CONFIG_PATH, {}).detector["checkpoint"])
+
+
 def test_dr_spaam_node_from_the_install_space_publishes(install_space, master, tmp_path):
     prefix = install_space["prefix"]
     log = open(str(tmp_path / "node.log"), "w+")
@@ -158,8 +165,9 @@ def test_dr_spaam_node_from_the_install_space_publishes(install_space, master, t
             node_log = f.read()
         assert probe.returncode == 0, out + "\nnode log:\n" + node_log[-3000:]
         assert "PROBE_OK frame=base_laser_link" in out
-        # the node used the installed model and config, not the source tree's
-        model = os.path.join(prefix, "share", PKG, "models", "dr_spaam_w0125_s4.safetensors")
+        # the node used the installed model and config, not the source tree's: the checkpoint of
+        # config/perception.yaml's default pipeline (whichever it names), under share/
+        model = os.path.join(prefix, "share", PKG, _default_checkpoint())
         assert "checkpoint: " + model in node_log, node_log[-3000:]
         assert node.poll() is None
     finally:
