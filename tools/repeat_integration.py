@@ -35,13 +35,15 @@ from social_active_perception.io_utils import (  # noqa: E402
 TITLE = "## Integration tier, repeated"
 SUMMARY = re.compile(r"^integration: (\d+) passed, (\d+) failed$", re.M)
 FAILED = re.compile(r"^\[integration\] FAIL (\S+)", re.M)
+PYTEST_FAILED = re.compile(r"^FAILED (?:\S*/)?([^/\s:]+)::(\S+)", re.M)
 
 
 def parse_log(text: str) -> Dict[str, Any]:
     """Counts and failed file names from one run_integration.sh output."""
     m = SUMMARY.findall(text)
     passed, failed = (int(m[-1][0]), int(m[-1][1])) if m else (0, 0)
-    return {"cases_passed": passed, "cases_failed": failed, "failed_files": FAILED.findall(text),
+    pytest_failed = ["%s::%s" % f for f in PYTEST_FAILED.findall(text)]
+    return {"cases_passed": passed, "cases_failed": failed, "failed_files": pytest_failed + FAILED.findall(text),
             "summary_found": bool(m)}
 
 
@@ -88,6 +90,8 @@ def main(argv: Any = None) -> int:
     ap.add_argument("--out", default=os.path.join(ROOT, ".ws", "test_logs", "repeat"))
     ap.add_argument("--timeout", type=float, default=3600.0, help="s per run")
     ap.add_argument("--no-write", action="store_true", help="do not write docs/BENCHMARKS.md")
+    ap.add_argument("--rewrite", action="store_true",
+                    help="run nothing: re-read <out>/runs.json and its run logs, write the table again")
     args = ap.parse_args(argv)
     if args.runs < 1:
         print("--runs must be >= 1, got %d" % args.runs, file=sys.stderr)
@@ -95,13 +99,21 @@ def main(argv: Any = None) -> int:
     # run_integration.sh clears .ws/test_logs' results dir, not this folder
     os.makedirs(args.out, exist_ok=True)
     runs = []
-    for k in range(1, args.runs + 1):
+    if args.rewrite:
+        with open(os.path.join(args.out, "runs.json"), encoding="utf-8") as f:
+            runs = json.load(f)
+        for rec in runs:
+            with open(os.path.join(ROOT, rec["log"]), encoding="utf-8") as f:
+                rec.update(parse_log(f.read()))
+    for k in range(1, 0 if args.rewrite else args.runs + 1):
         rec = run_once(k, args.out, args.timeout)
         runs.append(rec)
         print("run %d: %s, %d passed, %d failed %s, %.0f s" % (k, "pass" if rec["passed"] else "FAIL",
               rec["cases_passed"], rec["cases_failed"], rec["failed_files"], rec["wall_s"]), flush=True)
         atomic_write_text(os.path.join(args.out, "runs.json"), json.dumps(runs, indent=1) + "\n")
-    shown = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--no-write"]
+    shown = [a for a in (sys.argv[1:] if argv is None else argv) if a not in ("--no-write", "--rewrite")]
+    if args.rewrite:
+        shown = ["--runs", str(len(runs))]
     text = markdown(runs, shown)
     print(text)
     if not args.no_write:

@@ -18,11 +18,19 @@ LOG = """[integration] roslaunch file checks, install space (pytest)
 [integration] failed: nav_server.test
 integration: 109 passed, 1 failed
 """
+PYTEST_LOG = """[integration] roslaunch file checks, install space (pytest)
+FAILED test/integration/test_install_space.py::test_dr_spaam_node_from_the_install_space_publishes
+1 failed, 60 passed in 164.43s (0:02:44)
+[integration] failed: launch file checks
+integration: 128 passed, 1 failed
+"""
 
 
 def test_parse_log_counts_and_failed_files():
     assert ri.parse_log(LOG) == {"cases_passed": 109, "cases_failed": 1, "failed_files": ["nav_server.test"],
                                  "summary_found": True}
+    assert ri.parse_log(PYTEST_LOG)["failed_files"] == [
+        "test_install_space.py::test_dr_spaam_node_from_the_install_space_publishes"]
     # a run killed before its summary line counts nothing and says so
     assert ri.parse_log("[integration] ok   a.test: 1 test cases in 1 test nodes (3 s)\n")["summary_found"] is False
 
