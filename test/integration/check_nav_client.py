@@ -127,8 +127,15 @@ class TestMoveBaseClient(unittest.TestCase):
         self.assertEqual(len(calls), 3)
         with self.fake.lock:
             before = self.fake.cancelled.count(4)
+            seen = len(self.fake.goals)
 
         def broken():
+            # fail once the fake server has the goal (accepted): a cancel sent before the goal arrives
+            # is stored by actionlib and recalls the goal without the server's cancel callback, so the
+            # count below never moved (flaked in the 5-run check under load)
+            with self.fake.lock:
+                if len(self.fake.goals) <= seen:
+                    return None
             raise RuntimeError("watch failed")
 
         with self.assertRaises(RuntimeError):
