@@ -158,12 +158,14 @@ class RecordingPolicy:
         self.policy.set_map(grid)
 
     def decide(self, robot_pose, likely_points, undefined_points, detections=None, confidences=None, time=None,
-               footprint=None, outline_radius=None, view=None):
+               footprint=None, outline_radius=None, view=None, moving=None):
         args = {"robot_pose": enc(robot_pose), "likely": enc(likely_points), "undefined": enc(undefined_points),
                 "detections": enc(detections), "confidences": enc(confidences), "time": time,
                 "footprint": enc(footprint), "outline_radius": enc(outline_radius), "view": enc_view(view)}
+        if moving is not None and np.asarray(moving, dtype=bool).any():  # recorded before the flag: only when set
+            args["moving"] = enc(np.asarray(moving, dtype=float))
         d = self.policy.decide(robot_pose, likely_points, undefined_points, detections, confidences, time,
-                               footprint=footprint, outline_radius=outline_radius, view=view)
+                               footprint=footprint, outline_radius=outline_radius, view=view, moving=moving)
         self.calls.append({"op": "decide", "args": args, "args_sha256": sha256(args), "out": decision_out(d)})
         return d
 
@@ -265,7 +267,8 @@ def replay_case(record: Dict[str, Any]) -> List[str]:
             a = call["args"]
             d = policy.decide(dec(a["robot_pose"]), dec(a["likely"]), dec(a["undefined"]), dec(a["detections"]),
                               dec(a["confidences"]), a["time"], footprint=dec(a["footprint"]),
-                              outline_radius=dec(a["outline_radius"]), view=dec_view(a["view"]))
+                              outline_radius=dec(a["outline_radius"]), view=dec_view(a["view"]),
+                              moving=dec(a.get("moving")))
             got = json.loads(canonical(decision_out(d)))
             if canonical(got) != canonical(call["out"]):
                 diff = sorted(k for k in got if canonical(got[k]) != canonical(call["out"].get(k)))

@@ -445,3 +445,84 @@ def test_people_first_does_not_go_round_a_person_who_fills_the_corridor():
     assert float(np.hypot(*(goals[1.2][:2] - robot[:2]))) >= TRACKED.min_baseline
     with pytest.raises(ValueError):
         replace(PRESETS["social_confirm"], people_pass_clearance=-1.0)
+
+
+# ---------------------------------------------------------------- walkers (the tracker's moving flag)
+WALK = replace(TRACKED, min_moving_windows=2)
+
+
+def _walker_windows(cfg, flags, robot=(0.0, 0.0, 0.0), speed=1.2, gap=5.0):
+    """A walker crossing in front of a robot that stands still: one window every ``gap`` s, the walker
+    ``speed * gap`` m further along y at x = 3 m; ``flags`` its moving flag per window."""
+    t = PersonTracker(cfg)
+    out = []
+    for k, flag in enumerate(flags):
+        xy = np.array([[3.0, -2.0 + 0.25 * speed * gap * k]])
+        out.append(bool(t.update(list(robot), xy, [0.9], gap * k, moving=[flag])[0]))
+    return t, out
+
+
+def test_a_walker_seen_moving_in_k_windows_is_confirmed_without_the_robot_moving():
+    # the robot stands still, the walker is never at the same place twice: the still-window rule cannot confirm it
+    _, still_rule = _walker_windows(TRACKED, [True, True, True])
+    assert still_rule == [False, False, False]
+    t, walker_rule = _walker_windows(WALK, [True, True, True])
+    assert walker_rule == [False, True, True]  # confirmed in the 2nd moving window
+    assert len(t.tracks) == 1 and t.tracks[0].moving_windows == 3  # one track: the gate followed the walker
+    # k = 1: the first moving window is enough; k = 3: the third
+    assert _walker_windows(replace(TRACKED, min_moving_windows=1), [True, True])[1] == [True, True]
+    assert _walker_windows(replace(TRACKED, min_moving_windows=3), [True, True, True])[1] == [False, False, True]
+
+
+def test_walker_rule_needs_moving_flags_and_confidence():
+    # the same walker without the tracker's flags (unknown or False): the moving gate does not apply
+    assert _walker_windows(WALK, [False, False, False])[1] == [False, False, False]
+    t = PersonTracker(WALK)
+    for k in range(3):
+        assert not t.update([0, 0, 0], np.array([[3.0, -2.0 + 1.5 * k]]), [0.9], 5.0 * k).any()  # moving=None
+    # a moving but unconfident detection (median confidence < min_median_confidence) is not confirmed
+    t = PersonTracker(WALK)
+    out = [bool(t.update([0, 0, 0], np.array([[3.0, -2.0 + 1.5 * k]]), [0.5], 5.0 * k, moving=[True])[0])
+           for k in range(3)]
+    assert out == [False, False, False] and t.tracks[0].moving_windows == 3
+
+
+def test_moving_gate_pairs_walkers_only_and_flags_are_checked():
+    # a moving detection does not join a still track far away; a still detection does not join a walker
+    t = PersonTracker(WALK)
+    t.update([0, 0, 0], np.array([[3.0, 0.0], [3.0, -2.0]]), [0.9, 0.9], 0.0, moving=[False, True])
+    t.update([0, 0, 0], np.array([[3.0, 2.5], [3.0, 4.0]]), [0.9, 0.9], 5.0, moving=[False, True])
+    assert [tr.hits for tr in t.tracks] == [1, 2, 1]  # the walker's track went on, the far still one is new
+    assert t.tracks[1].moving_windows == 2 and t.tracks[1].xy.tolist() == [3.0, 4.0]  # a walker is where it was last
+    with pytest.raises(ValueError):
+        PersonTracker(WALK).update([0, 0, 0], PERSON, [0.9], 0.0, moving=[True, False])
+    # an empty list is "unknown" (a DetectedPeople message without the field)
+    assert PersonTracker(WALK).update([0, 0, 0], PERSON, [0.9], 0.0, moving=[]).tolist() == [False]
+    with pytest.raises(ValueError):
+        ConfirmationConfig(rule="tracked", min_moving_windows=-1)
+    with pytest.raises(ValueError):
+        ConfirmationConfig(rule="tracked", moving_speed=-0.5)
+    assert confirmation_from_mapping({"min_moving_windows": "2"}).min_moving_windows == 2
+
+
+def test_walker_rule_reads_the_perception_window_and_the_policy_observation():
+    from social_active_perception.perception.window import PerceptionWindow
+    from social_active_perception.policy.strategy import Observation
+
+    window = PerceptionWindow()
+    t = PersonTracker(WALK)
+    confirmed = []
+    for k in range(2):
+        window.clear()
+        for j in range(3):  # three scans of one window: the tracker flags the walker in every one
+            window.add_detections([0.0, 0.0, 0.0], np.array([[3.0, -2.0 + 6.0 * k + 0.1 * j]]), np.array([0.9]),
+                                  np.array([True]))
+        snap = window.snapshot()
+        assert snap.moving().tolist() == [True]
+        confirmed.append(bool(t.update([0, 0, 0], snap.people, snap.people_confidence, 5.0 * k,
+                                       moving=snap.moving())[0]))
+    assert confirmed == [False, True]
+    obs = Observation.from_inputs([0, 0, 0], np.zeros((0, 2)), np.zeros((0, 2)), PERSON, [0.9], 0.0, moving=[True])
+    assert obs.moving.tolist() == [True]
+    assert Observation.from_inputs([0, 0, 0], np.zeros((0, 2)), np.zeros((0, 2)), PERSON, [0.9]).moving.tolist() == [
+        False]

@@ -93,4 +93,8 @@ def test_golden_config_dicts_rebuild_the_same_configs():
     r = REPLAY[0]
     cfg = PolicyConfig(**r["policy_config"])
     assert cfg.to_dict() == r["policy_config"]
-    assert ConfirmationConfig(**r["confirmation"]).to_dict() == r["confirmation"]
+    conf = ConfirmationConfig(**r["confirmation"]).to_dict()
+    assert {k: conf[k] for k in r["confirmation"]} == r["confirmation"]
+    # keys added after the recording keep their defaults there: the walker path is off (min_moving_windows 0)
+    assert {k: v for k, v in conf.items() if k not in r["confirmation"]} == {"min_moving_windows": 0,
+                                                                             "moving_speed": 1.5}

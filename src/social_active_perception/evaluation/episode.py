@@ -96,7 +96,7 @@ class DeterministicAdapter(PolicyAdapter):
     def decide(self, robot_pose, snap: Snapshot):
         d = self.policy.decide(robot_pose, snap.likely, snap.undefined, snap.people, snap.people_confidence,
                                self._time, footprint=snap.footprint(),
-                               outline_radius=snap.outline_radius(), view=snap.view)
+                               outline_radius=snap.outline_radius(), view=snap.view, moving=snap.moving())
         info = {"action": d.action.name, "weighted": [float(v) for v in d.weighted],
                 "utilities": [float(v) for v in d.max_utilities], "target_cluster": d.target_cluster,
                 "fallback": d.fallback}
@@ -219,7 +219,7 @@ class RunScorer:
         conf = np.asarray(rec["conf"], dtype=float).reshape(-1)
         robot = np.asarray(rec["robot"], dtype=float)
         ok = self.tracker.update(robot, people, conf, float(rec["sim_time"]), rec.get("footprint"),
-                                 rec.get("outline_radius"), rec.get("view"))
+                                 rec.get("outline_radius"), rec.get("view"), rec.get("moving"))
         people, conf = people[ok], conf[ok]
         truth = np.asarray(rec["truth"], dtype=float).reshape(-1, 2)
         ids = rec["truth_ids"]
@@ -266,8 +266,9 @@ def score_snapshots(records: List[Dict[str, Any]], confirmation: ConfirmationCon
 def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapshot, truth_xy: np.ndarray,
                     truth_ids: np.ndarray) -> Dict[str, Any]:
     """JSON-ready record of one snapshot (``map`` frame): the robot pose, the detected people
-    (confidence >= ``conf_thresh``) with confidence, window support and outline, the window's
-    median scan (``view``, for occlusion) and the ground truth."""
+    (confidence >= ``conf_thresh``) with confidence, window support, outline and the tracker's moving
+    flag (``moving``, None without a tracker), the window's median scan (``view``, for occlusion) and
+    the ground truth."""
     def r3(a) -> Any:
         return np.round(np.asarray(a, dtype=float), 3).tolist()
 
@@ -277,6 +278,7 @@ def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapsh
             "footprint": [footprint_json(v) for v in snap.footprint()],
             "outline_radius": [footprint_json(v) for v in snap.outline_radius()],
             "view": None if snap.view is None else snap.view.to_json(),
+            "moving": None if snap.people_moving is None else [bool(v) for v in snap.moving()],
             "truth": r3(truth_xy), "truth_ids": [int(v) for v in truth_ids]}
 
 

@@ -43,6 +43,18 @@ the first snapshot at which all of these hold:
   ``min_footprint_share: 0`` with ``min_footprint_views: 0`` switches it off (session-3 rule), as
   ``fov_margin: 0`` does the margin.
 
+Walkers (beyond the thesis, ``min_moving_windows`` > 0): with a pipeline tracker (``+track`` pipelines,
+perception/tracker.py) every person of a window carries the tracker's ``moving`` flag (consistent motion
+at walking speed over several scans of the window, :meth:`~social_active_perception.perception.window.Snapshot.moving`).
+A walker is strong evidence of a person, but the conditions above are made for people standing still: a
+walker is never at the same place in two windows (so the track breaks), the robot need not move to see
+it from other places, and its outline is measured only in still windows. So a track detected *moving*
+in at least ``min_moving_windows`` windows is confirmed once its median confidence reaches
+``min_median_confidence`` (and the confirming detection is central, ``fov_margin``), without the
+viewpoint baseline, the hit ratio and the footprint veto. A moving detection joins a track that was
+moving when last seen within ``gate + moving_speed * dt`` (it walked on since). ``min_moving_windows: 0``
+switches this off (the rule before walkers; without a tracker every flag is False and nothing changes).
+
 Once confirmed, a track stays confirmed. Tracks are never deleted (a run is short).
 """
 from __future__ import annotations
@@ -87,6 +99,8 @@ class ConfirmationConfig:
     min_leg_radius: float = 0.04
     max_leg_radius: float = 0.06
     min_pair_radius: float = 0.09
+    min_moving_windows: int = 0
+    moving_speed: float = 1.5
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -97,9 +111,11 @@ class ConfirmationConfig:
             raise ValueError("min_snapshots must be >= 1")
         if self.min_footprint_views < 0:
             raise ValueError("min_footprint_views must be >= 0")
+        if self.min_moving_windows < 0:
+            raise ValueError("min_moving_windows must be >= 0")
         for name in ("gate", "max_speed", "min_baseline", "half_fov", "view_range", "min_footprint_rms",
                      "max_footprint_rms", "moving_spread", "fov_margin", "min_leg_radius", "max_leg_radius",
-                     "occlusion_margin", "min_pair_radius"):
+                     "occlusion_margin", "min_pair_radius", "moving_speed"):
             if not getattr(self, name) >= 0:
                 raise ValueError("%s must be >= 0" % name)
         if self.max_leg_radius > 0 and not self.min_leg_radius < self.max_leg_radius:
@@ -152,6 +168,8 @@ class Track:
     outline_radii: List[float] = field(default_factory=list)  # fitted radius (m) of those outlines, nan = unknown
     detection_xy: List[np.ndarray] = field(default_factory=list)  # map positions of its detections
     in_view: int = 0  # windows in which it was detected or inside the field of view
+    moving_windows: int = 0  # windows in which its detection carried the tracker's moving flag
+    last_moving: bool = False  # its last detection was moving (a walker: the gate grows with time)
     confirmed_at: Optional[int] = None  # snapshot index of the confirmation
 
     @property
@@ -205,11 +223,12 @@ def in_field_of_view(robot_pose, xy: np.ndarray, cfg: ConfirmationConfig) -> np.
 class PersonTracker:
     """Applies a :class:`ConfirmationConfig` to successive perception snapshots.
 
-    ``update(robot_pose, people, confidence, time, footprint=None, outline_radius=None, view=None)``
+    ``update(robot_pose, people, confidence, time, footprint=None, outline_radius=None, view=None, moving=None)``
     -> (P,) bool: which of this snapshot's people belong to a confirmed person (with ``rule: any``
     every one of them). ``footprint`` (P,) is each person's outline RMS in m (nan: not measured),
     ``outline_radius`` (P,) the radius of that outline's fitted circle (nan / None: unknown) and
-    ``view`` the window's median scan (a LaserView or its JSON; None: occlusion unknown).
+    ``view`` the window's median scan (a LaserView or its JSON; None: occlusion unknown) and ``moving``
+    (P,) bool the pipeline tracker's flag per person (None / empty: unknown, all False).
     """
 
     def __init__(self, config: Optional[ConfirmationConfig] = None) -> None:
@@ -223,10 +242,18 @@ class PersonTracker:
 
     def _is_confirmed(self, t: Track) -> bool:
         c = self.config
+        if self._walker_ok(t):
+            return True
         return (t.hits >= c.min_snapshots and t.baseline() >= c.min_baseline
                 and float(np.median(t.confidences)) >= c.min_median_confidence
                 and t.hit_ratio() >= c.min_hit_ratio
                 and self._footprint_ok(t))
+
+    def _walker_ok(self, t: Track) -> bool:
+        """The walker path of the module docstring: seen moving in >= ``min_moving_windows`` windows, confident."""
+        c = self.config
+        return (c.min_moving_windows > 0 and t.moving_windows >= c.min_moving_windows
+                and float(np.median(t.confidences)) >= c.min_median_confidence)
 
     def _footprint_ok(self, t: Track) -> bool:
         """The footprint veto of the module docstring (True when it is off or does not apply)."""
@@ -241,7 +268,7 @@ class PersonTracker:
                                                      c.max_leg_radius, c.min_pair_radius) >= c.min_footprint_share
 
     def update(self, robot_pose, people, confidence, time: float, footprint=None, outline_radius=None,
-               view=None) -> np.ndarray:
+               view=None, moving=None) -> np.ndarray:
         cfg = self.config
         robot = np.asarray(robot_pose, dtype=float).reshape(3)
         xy = as_points(people)
@@ -250,6 +277,7 @@ class PersonTracker:
             raise ValueError("%d people but %d confidences" % (len(xy), len(conf)))
         shape = footprints_from_json(footprint, len(xy))
         radius = footprints_from_json(outline_radius, len(xy))
+        walking = moving_flags(moving, len(xy))
         k = self.n_snapshots
         self.n_snapshots += 1
         central = np.ones(len(xy), dtype=bool)
@@ -261,9 +289,12 @@ class PersonTracker:
             # the gate grows with the time since each track was last seen (walking people)
             txy = np.asarray([t.xy for t in self.tracks])
             dt = np.asarray([max(0.0, time - t.last_time) for t in self.tracks])
-            gate = cfg.gate + cfg.max_speed * dt
+            gate = np.broadcast_to(cfg.gate + cfg.max_speed * dt, (len(xy), len(dt)))
+            if cfg.min_moving_windows > 0:  # a walker walked on since: moving detection <-> moving track
+                was = np.asarray([t.last_moving for t in self.tracks], dtype=bool)
+                gate = np.where(walking[:, None] & was[None, :], gate + cfg.moving_speed * dt[None, :], gate)
             d = np.hypot(xy[:, None, 0] - txy[None, :, 0], xy[:, None, 1] - txy[None, :, 1])
-            scaled = d / np.maximum(gate[None, :], 1e-9)  # <= 1 inside each track's own gate
+            scaled = d / np.maximum(gate, 1e-9)  # <= 1 inside each track's own gate
             ia, ib = _assign_scaled(scaled)
             assigned[ia] = ib
         for i in np.flatnonzero(assigned < 0):
@@ -282,8 +313,11 @@ class PersonTracker:
         for i, j in enumerate(assigned.tolist()):
             t = self.tracks[j]
             n = t.hits
-            t.xy = xy[i].copy() if cfg.position == "last" else (t.xy * n + xy[i]) / (n + 1) if n else xy[i].copy()
+            last = cfg.position == "last" or (walking[i] and cfg.min_moving_windows > 0)  # a walker is where it was last
+            t.xy = xy[i].copy() if last else (t.xy * n + xy[i]) / (n + 1) if n else xy[i].copy()
             t.last_time = float(time)
+            t.last_moving = bool(walking[i])
+            t.moving_windows += int(walking[i])
             t.hit_snapshots.append(k)
             t.confidences.append(float(conf[i]))
             t.robot_xy.append(robot[:2].copy())
@@ -301,6 +335,19 @@ class PersonTracker:
 
     def confirmed_tracks(self) -> List[Track]:
         return [t for t in self.tracks if t.confirmed_at is not None]
+
+
+def moving_flags(moving, n: int) -> np.ndarray:
+    """(n,) bool from ``moving`` (None / empty: unknown = all False, e.g. a pipeline without a tracker or a
+    DetectedPeople message without the field); ValueError for another length."""
+    if moving is None:
+        return np.zeros(n, dtype=bool)
+    m = np.asarray(moving, dtype=bool).reshape(-1)
+    if m.size == 0:
+        return np.zeros(n, dtype=bool)
+    if m.size != n:
+        raise ValueError("%d moving flags for %d people" % (m.size, n))
+    return m
 
 
 def _assign_scaled(scaled: np.ndarray):

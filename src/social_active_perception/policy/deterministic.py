@@ -233,7 +233,8 @@ class DeterministicPolicy:
                             utility=np.asarray(u, dtype=float), best=best)
 
     def decide(self, robot_pose, likely_points, undefined_points, detections=None, confidences=None,
-               time: Optional[float] = None, footprint=None, outline_radius=None, view=None) -> Decision:
+               time: Optional[float] = None, footprint=None, outline_radius=None, view=None,
+               moving=None) -> Decision:
         """Choose the next action (Algorithm 15 lines 2-12) from loose arrays: :meth:`choose` of an
         :class:`~social_active_perception.policy.strategy.Observation` built from them.
 
@@ -242,13 +243,14 @@ class DeterministicPolicy:
         before the action for the reward; None keeps the detections of the last :meth:`observe`).
         All in the global frame. ``confidences`` (P,) of the detections (None: 1.0), ``time``
         (s, None: the decision count), ``footprint`` (P,) (outline RMS in m, nan = unknown; None: not
-        measured), ``outline_radius`` (P,) (that outline's fitted circle radius, m) and ``view``
-        (the window's median scan, a LaserView; None: occlusion unknown) feed the strategy (the person
-        tracker of ``people_first``). Raises ValueError on malformed or non-finite input.
+        measured), ``outline_radius`` (P,) (that outline's fitted circle radius, m), ``view`` (the
+        window's median scan, a LaserView; None: occlusion unknown) and ``moving`` (P,) (the perception
+        tracker's flag; None: unknown) feed the strategy (the person tracker of ``people_first``).
+        Raises ValueError on malformed or non-finite input.
         """
         obs = Observation.from_inputs(robot_pose, likely_points, undefined_points, detections, confidences,
                                       float(self._decisions if time is None else time), footprint, outline_radius,
-                                      view)
+                                      view, moving)
         return self.choose(obs)
 
     def choose(self, obs: Observation) -> Decision:

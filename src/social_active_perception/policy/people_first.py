@@ -62,7 +62,7 @@ class PeopleFirstStrategy(Strategy):
             self.tracker.last_assignment = np.zeros(0, dtype=np.int64)
             return None
         confirmed = self.tracker.update(obs.robot_pose, obs.people, obs.confidences, obs.time, obs.footprint,
-                                        obs.outline_radius, obs.view)
+                                        obs.outline_radius, obs.view, obs.moving)
         if not len(confirmed):
             return None
         found = self._goal(obs.robot_pose, obs.people, obs.confidences, confirmed, self.tracker.last_assignment)

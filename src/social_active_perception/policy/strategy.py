@@ -9,7 +9,7 @@ a strategy: without one it is Algorithm 15 as written. The one strategy so far i
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -18,6 +18,7 @@ from social_active_perception.navigation.grid import NavigableMap
 from social_active_perception.perception.footprint import footprints_from_json
 from social_active_perception.perception.window import LaserView
 from social_active_perception.policy import goals as goals_mod
+from social_active_perception.policy.confirmation import moving_flags
 from social_active_perception.policy.memory import as_points
 
 PERSON = "PERSON"
@@ -33,7 +34,8 @@ class Observation:
     (the reward then counts the detections of the last ``observe``); per person ``confidences`` (P,),
     ``footprint`` (P,) (outline circle-fit RMS, m, nan = not measured) and ``outline_radius`` (P,)
     (that circle's radius, m, nan = unknown) - all three empty when ``people`` is None; ``time`` (s)
-    the person tracker's clock; ``view`` the window's median scan (None: occlusion unknown).
+    the person tracker's clock; ``view`` the window's median scan (None: occlusion unknown); ``moving``
+    (P,) bool the perception tracker's flag per person (all False when unknown or ``people`` is None).
     Build it with :meth:`from_inputs`, which validates.
     """
 
@@ -46,13 +48,15 @@ class Observation:
     outline_radius: np.ndarray
     time: float
     view: Optional[LaserView] = None
+    moving: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @classmethod
     def from_inputs(cls, robot_pose, likely_points, undefined_points, detections=None, confidences=None,
-                    time: float = 0.0, footprint=None, outline_radius=None, view=None) -> Observation:
+                    time: float = 0.0, footprint=None, outline_radius=None, view=None, moving=None) -> Observation:
         """Validate and convert (array-likes, ``footprint_json`` lists, a LaserView or its JSON).
 
-        ``confidences`` None: 1.0 each; ``footprint`` / ``outline_radius`` None: not measured (nan).
+        ``confidences`` None: 1.0 each; ``footprint`` / ``outline_radius`` None: not measured (nan);
+        ``moving`` None or empty: unknown (all False).
         Raises ValueError on malformed or non-finite poses and points and on per-person arrays whose
         length is not the number of people.
         """
@@ -67,7 +71,8 @@ class Observation:
         if len(conf) != len(people):
             raise ValueError("%d people but %d confidences" % (len(people), len(conf)))
         return cls(robot, likely, undefined, people, conf, footprints_from_json(footprint, len(people)),
-                   footprints_from_json(outline_radius, len(people)), float(time), LaserView.from_json(view))
+                   footprints_from_json(outline_radius, len(people)), float(time), LaserView.from_json(view),
+                   moving_flags(moving, len(people)))
 
 
 @dataclass(frozen=True)

@@ -298,8 +298,15 @@ class PolicyNode:
         if pose is None:
             return
         xy = np.array([[q.position.x, q.position.y] for q in msg.poses], dtype=float).reshape(-1, 2)
+        # the tracker's moving flag per pose (`bool[] moving`, pipelines with a tracker); absent or empty = unknown
+        moving = list(getattr(msg, "moving", None) or [])
+        if moving and len(moving) != len(msg.poses):
+            rospy.logwarn_throttle(5.0, "%s: %d poses but %d moving flags: flags ignored"
+                                   % (rospy.get_name(), len(msg.poses), len(moving)))
+            moving = []
         with self.lock:
-            self.window.add_detections(pose, xy, np.asarray(msg.confidences, dtype=float))
+            self.window.add_detections(pose, xy, np.asarray(msg.confidences, dtype=float),
+                                       np.asarray(moving, dtype=bool) if moving else None)
 
     def on_map(self, msg: OccupancyGridMsg) -> None:
         try:
@@ -429,7 +436,8 @@ class PolicyNode:
                 continue
             decision = self.policy.decide(robot, snap.likely, snap.undefined, snap.people, snap.people_confidence,
                                           rospy.get_time() - t0, footprint=snap.footprint(),
-                                          outline_radius=snap.outline_radius(), view=snap.view)
+                                          outline_radius=snap.outline_radius(), view=snap.view,
+                                          moving=snap.moving())
             if self.learned is not None:
                 goal, _ = self.learned.decide(robot, snap)
                 decision = replace(decision, goal=goal, target_kind=None, target_cluster=None, target_centroid=None,
