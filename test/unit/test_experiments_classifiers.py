@@ -41,7 +41,7 @@ def test_plan_jobs_adds_lab_suites_per_compared_classifier_only():
     main_lab = [j for j in jobs if j[0] in ("lab", "lab_tracked")]
     assert len(main_lab) == 16  # 2 rules x 2 policies (deterministic, @social_confirm) x 2 scenarios x 2 seeds
     assert len({experiments.run_key(*j) for j in jobs}) == len(jobs)  # no key collides
-    assert sum(1 for j in jobs if j[0] == "airport") == 2 * 2 + 3  # 2 deterministic x 2 scenarios + 3 baselines
+    assert sum(1 for j in jobs if j[0] == "airport") == 2 * 2 + 4  # 2 deterministic x 2 scenarios + 4 baselines
 
 
 def test_plan_jobs_first_seed_shifts_every_suite():

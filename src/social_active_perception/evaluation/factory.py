@@ -6,7 +6,8 @@ other through it. ``opts`` is the options dict of ``run_experiments`` (keys used
 ``checkpoint``, ``hybrid``, ``classifier``, ``policy_preset``, ``confirmation``).
 
 Policy names: ``deterministic`` (preset ``opts["policy_preset"]``), ``deterministic@<preset>``,
-the baselines ``static``, ``random``, ``nearest``. The learned policies (``learned``, ``dqn``) are
+the baselines ``static``, ``random``, ``nearest``, ``coverage`` (evaluation/coverage.py: exploration
+that never looks at detections). The learned policies (``learned``, ``dqn``) are
 built by :func:`social_active_perception.learning.adapters.make_goal_policy`, which knows every name.
 """
 from __future__ import annotations
@@ -27,7 +28,7 @@ from social_active_perception.policy import DeterministicPolicy, load_policy_con
 from social_active_perception.policy.confirmation import ConfirmationConfig, load_confirmation_config
 
 DETERMINISTIC = "deterministic"
-BASELINES = ("static", "random", "nearest")
+BASELINES = ("static", "random", "nearest", "coverage")
 LEARNED_POLICIES = ("learned", "dqn")  # learning/adapters.py
 
 
@@ -82,6 +83,10 @@ def make_policy(name: str, scenario: str, seed: int, opts: Dict[str, Any]) -> Po
         return RandomGoalAdapter(seed=seed)
     if name == "nearest":
         return NearestPointAdapter()
+    if name == "coverage":
+        from social_active_perception.evaluation.coverage import CoverageAdapter
+
+        return CoverageAdapter()
     if name in LEARNED_POLICIES:
         raise ValueError("policy %r is a learned model: build it with learning.adapters.make_goal_policy" % name)
     raise ValueError("unknown policy %r" % name)
