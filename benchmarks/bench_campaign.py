@@ -32,6 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
+from social_active_perception import goals_table  # noqa: E402
 from social_active_perception.evaluation import backends, experiments  # noqa: E402
 from social_active_perception.io_utils import (  # noqa: E402
     BENCHMARKS_HEADER,
@@ -210,7 +211,27 @@ def main(argv=None) -> int:
     if not args.no_write:
         write_markdown_section(args.out, SECTION, section, BENCHMARKS_HEADER)
         print("wrote the %r section of %s" % (SECTION, args.out))
+        row = goal_row(rows)
+        if row is not None:  # docs/results/campaign_speedup.json -> the ## Goals table of docs/RESULTS.md
+            goals_table.write_goal_file(os.path.join(goals_table.GOALS_DIR, "campaign_speedup.json"), [row],
+                                        "benchmarks/bench_campaign.py " + " ".join(argv if argv is not None
+                                                                                  else sys.argv[1:]))
+            goals_table.update_results_md()
     return 0
+
+
+def goal_row(rows: List[Dict[str, Any]]) -> Any:
+    """Issue 17's speed-up goal row (``ray`` 1 and 2 workers of this invocation), None without both rows."""
+    by = {(r["backend"], r["workers"]): r for r in rows}
+    if ("ray", 1) not in by or ("ray", 2) not in by:
+        return None
+    ratio = by[("ray", 1)]["total_s"] / by[("ray", 2)]["total_s"]
+    loads = [r["load_before"] for r in rows]
+    return {"issue": 17, "goal": "a 2-worker Ray run >= %.1fx the throughput of 1 worker" % GOAL_RATIO,
+            "value": "%.2fx (%d runs per row; load average %.1f-%.1f on 2 shared cores)" % (
+                ratio, by[("ray", 1)]["runs"], min(loads), max(loads)),
+            "ci": "- (one paired measurement)", "split": "open lab worlds (docs/BENCHMARKS.md ## Campaigns)",
+            "met": bool(ratio >= GOAL_RATIO)}
 
 
 if __name__ == "__main__":

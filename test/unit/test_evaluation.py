@@ -53,6 +53,22 @@ def test_paired_difference_by_hand():
     assert metrics.paired_difference({}, {"1": 0.5})["n"] == 0
 
 
+def test_wilson_interval_by_hand():
+    # 14 of 16, z = 1.959964: centre (p + z^2/2n) / (1 + z^2/n) = 0.802397, half width 0.162625
+    w = metrics.wilson_interval(14, 16)
+    assert w["k"] == 14 and w["n"] == 16 and w["mean"] == 0.875
+    assert w["low"] == pytest.approx(0.639772, abs=1e-5) and w["high"] == pytest.approx(0.965023, abs=1e-5)
+    # all 10 of 10: the upper bound is 1, the lower n / (n + z^2) (never 1, unlike the normal approximation)
+    w = metrics.wilson_interval(10, 10)
+    assert w["high"] == pytest.approx(1.0) and w["low"] == pytest.approx(10 / (10 + 1.959964 ** 2), abs=1e-6)
+    assert math.isnan(metrics.wilson_interval(0, 0)["mean"])
+    with pytest.raises(ValueError):
+        metrics.wilson_interval(3, 2)
+    # the mean interval of one sample is the paired difference's
+    m = metrics.mean_interval([0.1, 0.2, 0.3])
+    assert m["mean"] == pytest.approx(0.2) and m["high"] == pytest.approx(0.448414, abs=1e-6)
+
+
 def test_correlation_of_a_perfect_line():
     d = np.linspace(1, 6, 20)
     c = metrics.distance_confidence_correlation(np.stack([d, 0.97 - 0.04 * d], axis=1))

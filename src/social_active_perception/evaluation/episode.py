@@ -24,6 +24,7 @@ from typing import Any, Callable, Dict, List, Optional
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.navigation.executor import GoalExecution
 from social_active_perception.navigation.follower import (
     TIAGO_LIMITS,
@@ -36,7 +37,7 @@ from social_active_perception.perception.footprint import footprint_json
 from social_active_perception.perception.pipeline import PerceptionPipeline
 from social_active_perception.perception.window import PerceptionWindow, Snapshot, ranges_to_points
 from social_active_perception.policy.confirmation import RULES, THESIS, ConfirmationConfig, PersonTracker
-from social_active_perception.sim.simulator import Simulator
+from social_active_perception.sim.simulator import SimConfig, Simulator, sim_config_from_dict
 
 DETECTION_MODES = ("template", "drspaam")
 """The experiments' legacy ``--detection`` choices (see :func:`legacy_pipeline_name`)."""
@@ -303,6 +304,8 @@ class EpisodeConfig:
     # every run is scored with the thesis rule and with this one
     confirmation: Optional[ConfirmationConfig] = None
     stop_rule: str = "any"  # whose "all found" ends the run: "any" (thesis Eq 6.2) | "tracked"
+    # config/sim.yaml overrides (nested mapping, e.g. {"simulation": {"robot_social_force": "power_law"}}); None: as is
+    sim: Optional[Dict[str, Any]] = None
 
     def __post_init__(self) -> None:
         if self.stop_rule not in RULES:
@@ -423,12 +426,22 @@ def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWin
                               res.people_moving if pipeline.tracker is not None else None)
 
 
+def sim_config_with(overrides: Optional[Dict[str, Any]]) -> Optional[SimConfig]:
+    """config/sim.yaml with ``overrides`` merged section by section (None / empty: None = the file as is)."""
+    if not overrides:
+        return None
+    data = dict(load_yaml(package_path("config", "sim.yaml")) or {})
+    for section, values in overrides.items():
+        data[section] = dict(data.get(section) or {}, **dict(values or {}))
+    return sim_config_from_dict(data)
+
+
 def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: PolicyAdapter,
                 planner_cfg: Optional[PlannerConfig] = None, follower_cfg: Optional[FollowerConfig] = None,
                 record_steps: bool = True, record_snapshots: bool = False) -> EpisodeResult:
     """One run of ``policy`` in ``cfg.world`` with ``cfg.seed`` (see module docstring)."""
     wall0 = time.time()
-    sim = Simulator.from_world(cfg.world, seed=cfg.seed)
+    sim = Simulator.from_world(cfg.world, config=sim_config_with(cfg.sim), seed=cfg.seed)
     grid = sim.occupancy_grid()
     planner = GlobalPlanner(grid, planner_cfg)
     follower_cfg = follower_cfg or FollowerConfig(timeout=cfg.nav_timeout)

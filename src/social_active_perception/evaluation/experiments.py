@@ -18,6 +18,18 @@ both scenarios against the baselines (static robot, random goals, nearest point)
 fraction of ground-truth people found (rule ``any``) and confirmed (rule ``tracked``) within the
 budget, one to one per window (Hungarian), so that one detection cannot count two people.
 
+Generated worlds (suite ``gen``, ``--split tune|test``; sim/worldgen.py): the first
+``--worlds-per-family`` world seeds of the split for each of ``--families`` (``gen_<family>_<seed>``),
+x {DANGER, DISCOVER} x ``--gen-seeds`` run seeds with the deterministic policy (every preset of
+``--compare-presets`` too), and the baselines (static, random, nearest, coverage) in the
+``--baseline-families``; a run stops when everyone is confirmed (tracked rule) or after the budget
+(``--gen-max-actions`` actions, ``--gen-max-time`` s). Rules of evidence: every preset, threshold and
+rule is chosen on the tune range and the open worlds (lab, airport); the test range is run once for
+the report. Every results.jsonl line says its ``split`` (``open`` for the lab worlds and the airport,
+else the generated split), the split's world-seed range and, for a generated world, its family and
+seed. The report's goal rows (issue 17) go to ``docs/results/experiments_<split>.json``, from which
+tools/results_summary.py rebuilds the ``## Goals`` table at the top of docs/RESULTS.md.
+
 Leg classifier comparison (``--compare-classifiers PRESET...``): the lab suites are run again
 with each further leg classifier preset (perception/leg_classifier.py ``PRESETS``; the policy's
 LIKELY / UNDEFINED points come from it) on the same worlds, scenarios and seeds, with the
@@ -41,9 +53,10 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from social_active_perception.evaluation import backends, metrics
+from social_active_perception import goals_table
+from social_active_perception.evaluation import backends, gen_report, metrics
 from social_active_perception.evaluation.episode import EpisodeConfig, run_episode
-from social_active_perception.evaluation.factory import LEARNED_POLICIES, make_pipeline, preset_of
+from social_active_perception.evaluation.factory import BASELINES, LEARNED_POLICIES, make_pipeline, preset_of
 from social_active_perception.io_utils import (
     PACKAGE_ROOT,
     atomic_write_json,
@@ -53,12 +66,16 @@ from social_active_perception.io_utils import (
 from social_active_perception.learning.adapters import make_goal_policy as make_policy
 from social_active_perception.perception import leg_classifier as lc
 from social_active_perception.policy.confirmation import ConfirmationConfig, load_confirmation_config
+from social_active_perception.sim import worldgen
 
 LAB_WORLDS = ("lab_only_obstacles", "lab_group_vs_single", "lab_queue", "lab_occlusion_target",
               "lab_occlusion_object", "lab_double_occlusion")
 SCENARIOS = ("DANGER", "DISCOVER")
-AIRPORT_POLICIES = ("deterministic", "static", "random", "nearest")
+AIRPORT_POLICIES = ("deterministic",) + BASELINES
 LAB_SUITES = {"any": "lab", "tracked": "lab_tracked"}  # stop rule -> suite name
+GEN_SUITE = "gen"  # generated worlds of a split (tracked stop rule)
+OPEN_SPLIT = "open"  # the split of the open worlds (lab configurations, airport): tuned on, like "tune"
+SPLIT_CHOICES = ("tune", "test")
 RULES = ("any", "tracked")
 CLASSIFIER_SEP = "~"  # suite "lab~approach": suite "lab" with leg classifier preset "approach"
 GOAL_FP_WORLDS = ("lab_only_obstacles", "lab_occlusion_object")  # issue 5: zero false people there
@@ -106,15 +123,35 @@ def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, A
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=opts["max_actions"],
                             max_time=opts["max_time"], stop_when_all_found=True, confirmation=confirmation,
                             stop_rule=stop_rule)
+    elif base == GEN_SUITE:
+        cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=opts["gen_max_actions"],
+                            max_time=opts["gen_max_time"], stop_when_all_found=True, confirmation=confirmation,
+                            stop_rule="tracked")
     else:
         cfg = EpisodeConfig(world=world, scenario=scenario, seed=seed, max_actions=10_000,
                             max_time=opts["airport_budget"], stop_when_all_found=False, confirmation=confirmation)
     cfg.min_support = int(opts.get("min_support", 1))
     cfg.conf_thresh = float(opts.get("conf_thresh", 0.35))
-    result = run_episode(cfg, make_pipeline(opts), make_policy(policy, scenario, seed, opts), record_steps=False)
+    cfg.sim = opts.get("sim") or None
+    result = run_episode(cfg, make_pipeline(opts), make_policy(policy, scenario, seed, opts), record_steps=False,
+                         record_snapshots=bool(opts.get("record_snapshots")))
     d = result.to_dict()
-    d.update(suite=suite, key=run_key(suite, world, scenario, policy, seed))
+    d.update(suite=suite, key=run_key(suite, world, scenario, policy, seed), **world_split(world, opts.get("split")))
     return d
+
+
+def world_split(world: str, split: Optional[str] = None) -> Dict[str, Any]:
+    """Where a world comes from, for every results.jsonl line: ``split`` (``open`` for a shipped world,
+    else the generated split its seed lies in), ``split_seeds`` [first, last] of that split (None for an
+    open world), ``family`` and ``world_seed`` (None for an open world)."""
+    parsed = worldgen.parse_world_name(world)
+    if parsed is None:
+        return {"split": OPEN_SPLIT, "split_seeds": None, "family": None, "world_seed": None}
+    family, seed = parsed
+    cfg = worldgen.load_worldgen_config()
+    name = next((k for k, (a, b) in cfg.splits.items() if a <= seed <= b), split or "none")
+    rng = cfg.splits.get(name)
+    return {"split": name, "split_seeds": list(rng) if rng else None, "family": family, "world_seed": seed}
 
 
 def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
@@ -142,6 +179,20 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
             for policy in tuple(dets) + AIRPORT_POLICIES[1:] + tuple(learned):
                 for scenario in (args.scenarios if policy in tuple(dets) + LEARNED_POLICIES else ("-",)):
                     jobs.append(("airport", "airport_terminal", scenario, policy, seed))
+    split = getattr(args, "split", None)
+    if args.suite in (GEN_SUITE, "all") and split:
+        families = list(getattr(args, "families", None) or worldgen.load_worldgen_config().families)
+        baseline_families = set(getattr(args, "baseline_families", None) or ())
+        names = worldgen.split_world_names(split, families, int(getattr(args, "worlds_per_family", 10)))
+        for world in names:
+            family = worldgen.parse_world_name(world)[0]  # type: ignore[index]
+            for seed in range(first, first + int(getattr(args, "gen_seeds", 1))):
+                for policy in dets:
+                    for scenario in args.scenarios:
+                        jobs.append((GEN_SUITE, world, scenario, policy, seed))
+                if family in baseline_families:
+                    for policy in BASELINES:
+                        jobs.append((GEN_SUITE, world, "-", policy, seed))
     return jobs
 
 
@@ -288,6 +339,10 @@ def summarize(records: List[Dict[str, Any]]) -> Dict[str, Any]:
                 out.setdefault("same_actions", {}).setdefault(suite, {})[policy] = {
                     "pairs": len(pairs), "identical": sum(1 for a, b in pairs if a == b),
                     "first_identical": sum(1 for a, b in pairs if a[:1] == b[:1])}
+    gen = gen_report.summarize_gen(records)
+    if gen:
+        out["gen"] = gen
+    out["airport_seeds"] = sorted({int(r["seed"]) for r in records if r["suite"] == "airport"})
     return out
 
 
@@ -457,6 +512,8 @@ DEFAULT_SECTION = "Experiments (thesis chapter 6)"
 
 def detection_description(opts: Dict[str, Any]) -> str:
     """How the runs detected people, for the report: model and which scan it saw."""
+    if opts.get("pipeline"):
+        return "pipeline `%s` (config/perception.yaml, perception/pipeline.py: what the robot runs)" % opts["pipeline"]
     if opts["detection"] == "template":
         return "template (leg classifier pairs, no network)"
     where = ("on the leg classifier's scan_likely (the thesis' hybrid \"pre-processing + DR-SPAAM\")"
@@ -550,6 +607,17 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
         for goal, value, ok in checks:
             lines.append("| %s | %s | %s |" % (goal, value, "-" if ok is None else ("yes" if ok else "**no**")))
         lines.append("")
+    rows17 = issue17_rows(summary, opts)
+    if rows17:
+        lines += ["### Goals of issue 17, as measured by this run", "",
+                  "| goal | measured | 95% CI | split | met |", "|---|---|---|---|---|"]
+        for r in rows17:
+            lines.append("| %s | %s | %s | %s | %s |" % (r["goal"], r["value"], r["ci"], r["split"],
+                                                         "-" if r["met"] is None else ("yes" if r["met"] else "**no**")))
+        lines.append("")
+    if summary.get("gen"):
+        lines += gen_report.gen_markdown(summary["gen"], lambda p: preset_of(p, opts))
+        lines += gen_report.presets_table(summary["gen"], lambda p: preset_of(p, opts), PRESET_NOTES)
     for rule, suite in LAB_SUITES.items():
         lab = {k: v for k, v in confs.items() if k.startswith(suite + "/")}
         if not lab:
@@ -689,6 +757,29 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
     return "\n".join(lines)
 
 
+def issue17_rows(summary: Dict[str, Any], opts: Dict[str, Any]) -> List[Dict[str, Any]]:
+    """Issue 17's goal rows of a campaign: the generated split (evaluation/gen_report.py) and the airport."""
+    preset = opts.get("policy_preset", "")
+    rows = gen_report.goal_rows(summary.get("gen") or {}, "deterministic", preset)
+    air = summary.get("airport_seeds") or None
+    rows += gen_report.airport_rows(summary["configs"], "deterministic", preset,
+                                    (min(air), max(air)) if air else None)
+    return rows
+
+
+def resolve_pipeline(name: str) -> str:
+    """``default`` (and ``default+<modifier>``) -> the pipeline config/perception.yaml names as its ``default``."""
+    base, sep, mods = name.partition("+")
+    if base != "default":
+        return name
+    from social_active_perception.io_utils import load_yaml, package_path
+
+    default = (load_yaml(package_path("config", "perception.yaml")) or {}).get("default")
+    if not default:
+        raise ValueError("config/perception.yaml has no `default` pipeline")
+    return str(default) + sep + mods
+
+
 def section_slug(title: str) -> str:
     """File-name-safe lower-case form of a section title ("Experiments: hybrid" -> "experiments_hybrid")."""
     return "_".join("".join(ch if ch.isalnum() else " " for ch in title.lower()).split()) or "section"
@@ -701,7 +792,23 @@ def replace_section(path: str, title: str, body: str) -> None:
 
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--suite", choices=["lab", "airport", "all"], default="all")
+    ap.add_argument("--suite", choices=["lab", "airport", GEN_SUITE, "all"], default="all",
+                    help="all = lab + airport + gen (gen only with --split)")
+    ap.add_argument("--split", choices=SPLIT_CHOICES, default=None,
+                    help="generated worlds of this split (config/worldgen.yaml splits): tune = choose presets, "
+                         "thresholds and rules here; test = run once for the report")
+    ap.add_argument("--families", nargs="*", default=None, choices=worldgen.FAMILIES,
+                    help="generated world families (default: config/worldgen.yaml families)")
+    ap.add_argument("--worlds-per-family", type=int, default=10,
+                    help="generated worlds per family: the first N world seeds of the split")
+    ap.add_argument("--gen-seeds", type=int, default=1, help="run seeds per generated world and scenario")
+    ap.add_argument("--baseline-families", nargs="*", default=[gen_report.GOAL_FAMILY], choices=worldgen.FAMILIES,
+                    help="families whose generated worlds also run the baselines (%s)" % ", ".join(BASELINES))
+    ap.add_argument("--gen-max-actions", type=int, default=20, help="action budget of a generated-world run")
+    ap.add_argument("--gen-max-time", type=float, default=400.0, help="sim seconds budget of a generated-world run")
+    ap.add_argument("--robot-social-force", choices=["pedsim", "power_law"], default="power_law",
+                    help="how pedestrians avoid the robot (config/sim.yaml simulation/robot_social_force), every "
+                         "suite; power_law: Karamouzas 2014 time-to-collision force with the robot's radius")
     ap.add_argument("--seeds", type=int, default=10, help="seeds per lab configuration and scenario (thesis: 10)")
     ap.add_argument("--airport-seeds", type=int, default=5)
     ap.add_argument("--first-seed", type=int, default=0,
@@ -711,10 +818,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
     ap.add_argument("--max-actions", type=int, default=15)
     ap.add_argument("--max-time", type=float, default=240.0, help="sim seconds per lab run")
+    ap.add_argument("--pipeline", default=None,
+                    help="perception pipeline of config/perception.yaml (`default` = its default, e.g. dr_spaam, "
+                         "dr_spaam+track); replaces --detection / --raw; its own leg classifier unless --classifier")
     ap.add_argument("--detection", choices=["template", "drspaam"], default="template")
     ap.add_argument("--checkpoint", default=None, help="DR-SPAAM checkpoint (detection drspaam)")
     ap.add_argument("--raw", action="store_true", help="DR-SPAAM on the raw scan instead of scan_likely (hybrid)")
-    ap.add_argument("--classifier", choices=sorted(lc.PRESETS), default="adaptive")
+    ap.add_argument("--classifier", choices=sorted(lc.PRESETS), default=None,
+                    help="leg classifier preset (default: the --pipeline's own, else adaptive)")
     ap.add_argument("--policy-preset", default="social")
     ap.add_argument("--compare-presets", nargs="*", default=[],
                     help="further policy presets run beside --policy-preset (as policy deterministic@<preset>)")
@@ -741,12 +852,19 @@ def main(argv: Optional[List[str]] = None) -> int:
                          "starting one on this machine")
     ap.add_argument("--ray-ship-code", action="store_true",
                     help="--backend ray: upload this checkout as the job's working_dir (nodes without the checkout)")
+    ap.add_argument("--record-snapshots", action="store_true",
+                    help="keep every perception window's record in results.jsonl (re-scoring under other "
+                         "confirmation rules offline, evaluation/episode.score_snapshots; large files)")
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments/<timestamp>)")
     ap.add_argument("--results-md", default=os.path.join(PACKAGE_ROOT, "docs", "RESULTS.md"),
                     help="Markdown file whose '## <section>' is rewritten ('' = none)")
-    ap.add_argument("--section", default=DEFAULT_SECTION,
-                    help="title of that section (default %(default)r); another title keeps the main section and "
-                         "puts its plots in docs/img/experiments/<slug>/")
+    ap.add_argument("--section", default=None,
+                    help="title of that section (default %r, with --split 'Experiments: <split> range'); another "
+                         "title puts its plots in docs/img/experiments/<slug>/" % DEFAULT_SECTION)
+    ap.add_argument("--goals-json", default=None,
+                    help="where this campaign's goal rows go (default with --split and the default --results-md: "
+                         "docs/results/experiments_<split>.json; '' = none); tools/results_summary.py makes the "
+                         "## Goals table of docs/RESULTS.md from docs/results/*.json")
     args = ap.parse_args(argv)
     if args.detection == "drspaam" and not args.checkpoint:
         ap.error("--detection drspaam needs --checkpoint")
@@ -756,6 +874,26 @@ def main(argv: Optional[List[str]] = None) -> int:
         ap.error("--jobs must be >= 1")
     if args.backend != "ray" and (args.address or args.ray_ship_code):
         ap.error("--address and --ray-ship-code need --backend ray")
+    if args.suite == GEN_SUITE and not args.split:
+        ap.error("--suite gen needs --split tune|test")
+    if args.worlds_per_family < 1 or args.gen_seeds < 1:
+        ap.error("--worlds-per-family and --gen-seeds must be >= 1")
+    if args.split:
+        n_split = len(worldgen.split_seeds(args.split))
+        if args.worlds_per_family > n_split:
+            ap.error("--worlds-per-family: split %s has %d world seeds" % (args.split, n_split))
+    if args.pipeline:
+        from social_active_perception.perception.pipeline import PipelineConfig
+
+        try:
+            args.pipeline = resolve_pipeline(args.pipeline)
+            pipe = PipelineConfig.from_config(args.pipeline)
+        except (ValueError, KeyError) as e:
+            ap.error("--pipeline: %s" % e)
+        args.classifier = args.classifier or pipe.classifier
+    args.classifier = args.classifier or "adaptive"
+    if args.section is None:
+        args.section = ("Experiments: %s range" % args.split) if args.split else DEFAULT_SECTION
     try:
         overrides = dict(kv.split("=", 1) for kv in args.confirm)
         confirmation = load_confirmation_config(overrides=dict(overrides, rule="tracked"))
@@ -769,7 +907,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             "max_actions": args.max_actions,
             "max_time": args.max_time, "airport_budget": args.airport_budget,
             "min_support": args.min_support, "conf_thresh": args.conf_thresh,
-            "models": {"learned": args.learned_model, "dqn": args.dqn_model}}
+            "models": {"learned": args.learned_model, "dqn": args.dqn_model},
+            "pipeline": args.pipeline, "split": args.split, "record_snapshots": args.record_snapshots,
+            "gen_max_actions": args.gen_max_actions, "gen_max_time": args.gen_max_time,
+            "sim": {"simulation": {"robot_social_force": args.robot_social_force}}}
     out = os.path.abspath(args.out or os.path.join(PACKAGE_ROOT, "runs", "experiments", time.strftime("%Y%m%d-%H%M%S")))
     os.makedirs(out, exist_ok=True)
     results_path = os.path.join(out, "results.jsonl")
@@ -791,6 +932,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     summary["options"] = opts
     atomic_write_json(os.path.join(out, "summary.json"), summary)
     images = plot(summary, records, out)
+    command = "run_experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    goals_path = args.goals_json
+    default_md = os.path.abspath(args.results_md or "") == os.path.abspath(os.path.join(PACKAGE_ROOT, "docs",
+                                                                                          "RESULTS.md"))
+    if goals_path is None:
+        goals_path = (os.path.join(goals_table.GOALS_DIR, "experiments_%s.json" % args.split)
+                      if args.split and default_md else "")
+    rows = issue17_rows(summary, opts)
+    if goals_path and rows:
+        goals_table.write_goal_file(goals_path, rows, command.strip(), section=args.section)
+        print("[run_experiments] goal rows: %s" % goals_path)
     if args.results_md:
         # plots beside the Markdown file (docs/img/experiments for docs/RESULTS.md)
         img_dir = os.path.join(os.path.dirname(os.path.abspath(args.results_md)), "img", "experiments")
@@ -806,10 +958,11 @@ def main(argv: Optional[List[str]] = None) -> int:
 
             atomic_write_bytes(dst, data)
             kept.append(dst)
-        command = "run_experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
         replace_section(args.results_md, "## " + args.section,
                         results_markdown(summary, command.strip(), opts, kept, args.section,
                                          os.path.dirname(os.path.abspath(args.results_md))))
+        if goals_path and default_md:
+            goals_table.update_results_md(args.results_md)
     print("[run_experiments] summary: %s" % os.path.join(out, "summary.json"))
     for key, both in summary["configs"].items():
         print("  %-58s any: found %s false %s | tracked: found %s false %s" % (
@@ -817,4 +970,6 @@ def main(argv: Optional[List[str]] = None) -> int:
             _fmt(both["tracked"]["people_found"]), _fmt(both["tracked"]["false_people"])))
     for goal, value, ok in goal_checks(summary):
         print("  [%s] %s: %s" % ("met" if ok else "NOT met", goal, value))
+    for r in rows:
+        print("  [%s] %s: %s [%s] (%s)" % ("met" if r["met"] else "NOT met", r["goal"], r["value"], r["ci"], r["split"]))
     return 0

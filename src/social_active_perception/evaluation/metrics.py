@@ -107,15 +107,7 @@ def paired_difference(a: Dict[str, float], b: Dict[str, float], level: float = 0
     same world draws, so the pairing removes the seed-to-seed spread both policies share.
     """
     keys = sorted(set(a) & set(b))
-    d = np.array([float(a[k]) - float(b[k]) for k in keys], dtype=float)
-    if d.size == 0:
-        return {"n": 0, "mean": float("nan"), "low": float("nan"), "high": float("nan")}
-    if d.size < 2:
-        return {"n": 1, "mean": float(d[0]), "low": float("nan"), "high": float("nan")}
-    from scipy import stats
-
-    half = float(stats.t.ppf(0.5 + 0.5 * level, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size))
-    return {"n": int(d.size), "mean": float(d.mean()), "low": float(d.mean() - half), "high": float(d.mean() + half)}
+    return mean_interval([float(a[k]) - float(b[k]) for k in keys], level)
 
 
 def distance_confidence_correlation(pairs: Sequence[Sequence[float]]) -> Dict[str, float]:
@@ -127,3 +119,33 @@ def distance_confidence_correlation(pairs: Sequence[Sequence[float]]) -> Dict[st
         slope, intercept = np.polyfit(a[:, 0], a[:, 1], 1)
         out["slope"], out["intercept"] = float(slope), float(intercept)
     return out
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95) -> Dict[str, float]:
+    """Mean of ``values`` with a Student-t ``level`` interval: ``{"n", "mean", "low", "high"}`` (NaN bounds
+    with fewer than two values; a zero spread gives the mean as both bounds)."""
+    v = np.asarray([float(x) for x in values], dtype=float)
+    if v.size == 0:
+        return {"n": 0, "mean": float("nan"), "low": float("nan"), "high": float("nan")}
+    if v.size < 2:
+        return {"n": 1, "mean": float(v[0]), "low": float("nan"), "high": float("nan")}
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.5 + 0.5 * level, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return {"n": int(v.size), "mean": float(v.mean()), "low": float(v.mean() - half), "high": float(v.mean() + half)}
+
+
+def wilson_interval(k: int, n: int, level: float = 0.95) -> Dict[str, float]:
+    """Share ``k / n`` with its Wilson score ``level`` interval (valid near 0 and 1, unlike the normal
+    approximation): ``{"n", "k", "mean", "low", "high"}`` (NaN with ``n`` 0)."""
+    if n <= 0:
+        return {"n": 0, "k": 0, "mean": float("nan"), "low": float("nan"), "high": float("nan")}
+    if not 0 <= k <= n:
+        raise ValueError("need 0 <= k <= n, got k=%r n=%r" % (k, n))
+    from scipy import stats
+
+    z = float(stats.norm.ppf(0.5 + 0.5 * level))
+    p = k / float(n)
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return {"n": int(n), "k": int(k), "mean": p, "low": max(0.0, centre - half), "high": min(1.0, centre + half)}
