@@ -40,6 +40,9 @@ def test_plan_jobs_runs_the_first_worlds_of_the_split_and_baselines_in_their_fam
     assert len({experiments.run_key(*j) for j in jobs}) == len(jobs)
     test = experiments.plan_jobs(_args(split="test", families=["corridor"], worlds_per_family=2, gen_seeds=1))
     assert sorted({j[1] for j in test}) == ["gen_corridor_20000", "gen_corridor_20001"]
+    # gen+airport: the split's worlds and the airport, no lab configuration
+    both = experiments.plan_jobs(_args(suite="gen+airport", split="test", worlds_per_family=1, gen_seeds=1))
+    assert {j[0] for j in both} == {"gen", "airport"}
     # no --split: no generated worlds, even with --suite all; the airport has the coverage baseline
     none = experiments.plan_jobs(_args(suite="all", split=None, worlds=["lab_queue"]))
     assert not [j for j in none if j[0] == "gen"]
@@ -56,6 +59,7 @@ def test_every_record_says_its_split_and_seed_range():
 
 @pytest.mark.parametrize("argv", [
     ["--suite", "gen"],  # no split
+    ["--suite", "gen+airport"],
     ["--suite", "gen", "--split", "tune", "--worlds-per-family", "0"],
     ["--suite", "gen", "--split", "tune", "--worlds-per-family", "101"],  # the split has 100 seeds
     ["--suite", "gen", "--split", "validation"],
@@ -175,3 +179,41 @@ def test_results_summary_check_passes_on_the_shipped_results():
     p = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "results_summary.py"), "--check"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
+
+
+def test_recommended_configuration_is_read_from_config_and_checked(tmp_path):
+    rec = experiments.load_recommended()
+    assert set(rec) == {"pipeline", "policy_preset", "confirmation"}
+    from social_active_perception.perception.pipeline import PipelineConfig
+    from social_active_perception.policy import load_policy_config
+
+    assert PipelineConfig.from_config(experiments.resolve_pipeline(rec["pipeline"])).tracker.get("enabled")
+    assert load_policy_config(overrides={"preset": rec["policy_preset"]}).people_first  # a shipped preset
+    bad = tmp_path / "experiments.yaml"
+    for text, word in (("other: 1\n", "recommended"), ("recommended: {pipeline: x, policy_preset: y, z: 1}\n", "z"),
+                       ("recommended: {pipeline: '', policy_preset: y}\n", "recommended/pipeline"),
+                       ("recommended: {pipeline: x, policy_preset: y, confirmation: [1]}\n", "confirmation")):
+        bad.write_text(text)
+        with pytest.raises(ValueError, match=word):
+            experiments.load_recommended(str(bad))
+
+
+def test_rescore_confirms_a_recorded_walker_only_with_the_walker_path():
+    from social_active_perception.policy.confirmation import load_confirmation_config
+
+    def snap(k, moving):
+        xy = [[3.0, -2.0 + 6.0 * k]]  # 6 m between windows: never the same place twice
+        return {"action_index": k, "sim_time": 5.0 * k, "robot": [0.0, 0.0, 0.0], "people": xy, "conf": [0.9],
+                "footprint": None, "outline_radius": None, "view": None, "moving": [moving], "truth": xy,
+                "truth_ids": [7]}
+
+    run = dict(_rec("gen_corridor_10000", "DANGER", "deterministic", 0, 1, 0), walking_ids=[7],
+               snapshots=[snap(k, True) for k in range(3)])
+    still = dict(run, world="gen_corridor_10001", walking_ids=[], snapshots=[snap(k, False) for k in range(3)])
+    res = gen_report.rescore([run, still], load_confirmation_config(overrides={"rule": "tracked"}).to_dict())
+    off, two = res["without the walker path (min_moving_windows 0)"], res["min_moving_windows 2"]
+    assert off["corridor"]["walkers_confirmed"] == 0 and off["all"]["fraction_confirmed"]["mean"] == 0.0
+    assert two["corridor"]["walkers"] == 1 and two["corridor"]["walkers_confirmed"] == 1
+    assert two["all"]["fraction_confirmed"]["mean"] == 0.5  # the walker, not the unflagged detections
+    assert two["all"]["false_people"]["mean"] == 0.0
+    assert "| min_moving_windows 2 | corridor | 2 | 1 of 1 |" in "\n".join(gen_report.rescore_markdown(res, "tune"))

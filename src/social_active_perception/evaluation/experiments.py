@@ -76,6 +76,7 @@ LAB_SUITES = {"any": "lab", "tracked": "lab_tracked"}  # stop rule -> suite name
 GEN_SUITE = "gen"  # generated worlds of a split (tracked stop rule)
 OPEN_SPLIT = "open"  # the split of the open worlds (lab configurations, airport): tuned on, like "tune"
 SPLIT_CHOICES = ("tune", "test")
+SUITE_CHOICES = ("lab", "airport", GEN_SUITE, GEN_SUITE + "+airport", "all")
 RULES = ("any", "tracked")
 CLASSIFIER_SEP = "~"  # suite "lab~approach": suite "lab" with leg classifier preset "approach"
 GOAL_FP_WORLDS = ("lab_only_obstacles", "lab_occlusion_object")  # issue 5: zero false people there
@@ -154,11 +155,17 @@ def world_split(world: str, split: Optional[str] = None) -> Dict[str, Any]:
     return {"split": name, "split_seeds": list(rng) if rng else None, "family": family, "world_seed": seed}
 
 
+def suite_set(suite: str) -> set:
+    """The suites a ``--suite`` value runs (``all``: lab, airport, gen; ``gen+airport``: those two)."""
+    return {"lab", "airport", GEN_SUITE} if suite == "all" else set(suite.split("+"))
+
+
 def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
     jobs = []
     first = int(getattr(args, "first_seed", 0))
     dets = deterministic_names({"compare_presets": getattr(args, "compare_presets", None)})
-    if args.suite in ("lab", "all"):
+    suites = suite_set(args.suite)
+    if "lab" in suites:
         for rule in args.lab_stop_rules:
             for policy in dets:
                 for world in args.worlds or LAB_WORLDS:
@@ -173,14 +180,14 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
                         for seed in range(first, first + args.seeds):
                             jobs.append((suite_name(LAB_SUITES[rule], classifier), world, scenario, "deterministic",
                                          seed))
-    if args.suite in ("airport", "all"):
+    if "airport" in suites:
         for seed in range(first, first + args.airport_seeds):
             learned = [p for p in LEARNED_POLICIES if getattr(args, p + "_model", None)]
             for policy in tuple(dets) + AIRPORT_POLICIES[1:] + tuple(learned):
                 for scenario in (args.scenarios if policy in tuple(dets) + LEARNED_POLICIES else ("-",)):
                     jobs.append(("airport", "airport_terminal", scenario, policy, seed))
     split = getattr(args, "split", None)
-    if args.suite in (GEN_SUITE, "all") and split:
+    if GEN_SUITE in suites and split:
         families = list(getattr(args, "families", None) or worldgen.load_worldgen_config().families)
         baseline_families = set(getattr(args, "baseline_families", None) or ())
         names = worldgen.split_world_names(split, families, int(getattr(args, "worlds_per_family", 10)))
@@ -618,6 +625,7 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
     if summary.get("gen"):
         lines += gen_report.gen_markdown(summary["gen"], lambda p: preset_of(p, opts))
         lines += gen_report.presets_table(summary["gen"], lambda p: preset_of(p, opts), PRESET_NOTES)
+        lines += gen_report.rescore_markdown(summary.get("gen_rescore") or {}, gen_report.split_label(summary["gen"]))
     for rule, suite in LAB_SUITES.items():
         lab = {k: v for k, v in confs.items() if k.startswith(suite + "/")}
         if not lab:
@@ -767,6 +775,31 @@ def issue17_rows(summary: Dict[str, Any], opts: Dict[str, Any]) -> List[Dict[str
     return rows
 
 
+RECOMMENDED_KEYS = ("pipeline", "policy_preset", "confirmation")
+
+
+def load_recommended(path: Optional[str] = None) -> Dict[str, Any]:
+    """``recommended`` of config/experiments.yaml: ``pipeline`` (str), ``policy_preset`` (str), ``confirmation``
+    (mapping of config/policy.yaml confirmation overrides). ValueError naming the key when malformed."""
+    from social_active_perception.io_utils import load_yaml, package_path
+
+    data = load_yaml(path or package_path("config", "experiments.yaml")) or {}
+    rec = data.get("recommended")
+    if not isinstance(rec, dict):
+        raise ValueError("config/experiments.yaml: needs a `recommended` mapping")
+    unknown = sorted(set(rec) - set(RECOMMENDED_KEYS))
+    if unknown:
+        raise ValueError("config/experiments.yaml: recommended: unknown key(s) %s (have %s)" % (
+            ", ".join(unknown), ", ".join(RECOMMENDED_KEYS)))
+    for key in ("pipeline", "policy_preset"):
+        if not isinstance(rec.get(key), str) or not rec[key]:
+            raise ValueError("config/experiments.yaml: recommended/%s must be a non-empty string" % key)
+    conf = rec.get("confirmation") or {}
+    if not isinstance(conf, dict):
+        raise ValueError("config/experiments.yaml: recommended/confirmation must be a mapping")
+    return {"pipeline": rec["pipeline"], "policy_preset": rec["policy_preset"], "confirmation": dict(conf)}
+
+
 def resolve_pipeline(name: str) -> str:
     """``default`` (and ``default+<modifier>``) -> the pipeline config/perception.yaml names as its ``default``."""
     base, sep, mods = name.partition("+")
@@ -792,8 +825,9 @@ def replace_section(path: str, title: str, body: str) -> None:
 
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--suite", choices=["lab", "airport", GEN_SUITE, "all"], default="all",
-                    help="all = lab + airport + gen (gen only with --split)")
+    ap.add_argument("--suite", choices=SUITE_CHOICES, default="all",
+                    help="all = lab + airport + gen (gen only with --split); gen+airport = issue 17's report "
+                         "campaign (generated worlds of --split and the airport)")
     ap.add_argument("--split", choices=SPLIT_CHOICES, default=None,
                     help="generated worlds of this split (config/worldgen.yaml splits): tune = choose presets, "
                          "thresholds and rules here; test = run once for the report")
@@ -826,7 +860,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--raw", action="store_true", help="DR-SPAAM on the raw scan instead of scan_likely (hybrid)")
     ap.add_argument("--classifier", choices=sorted(lc.PRESETS), default=None,
                     help="leg classifier preset (default: the --pipeline's own, else adaptive)")
-    ap.add_argument("--policy-preset", default="social")
+    ap.add_argument("--policy-preset", default=None,
+                    help="policy preset of config/policy.yaml (default social; with --recommended its preset)")
+    ap.add_argument("--recommended", action="store_true",
+                    help="the recommended configuration of config/experiments.yaml (pipeline, policy preset, "
+                         "confirmation overrides); explicit --pipeline / --policy-preset / --confirm win")
     ap.add_argument("--compare-presets", nargs="*", default=[],
                     help="further policy presets run beside --policy-preset (as policy deterministic@<preset>)")
     ap.add_argument("--compare-classifiers", nargs="*", default=[], choices=sorted(lc.PRESETS), metavar="PRESET",
@@ -874,7 +912,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         ap.error("--jobs must be >= 1")
     if args.backend != "ray" and (args.address or args.ray_ship_code):
         ap.error("--address and --ray-ship-code need --backend ray")
-    if args.suite == GEN_SUITE and not args.split:
+    if args.suite in (GEN_SUITE, GEN_SUITE + "+airport") and not args.split:
         ap.error("--suite gen needs --split tune|test")
     if args.worlds_per_family < 1 or args.gen_seeds < 1:
         ap.error("--worlds-per-family and --gen-seeds must be >= 1")
@@ -882,6 +920,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         n_split = len(worldgen.split_seeds(args.split))
         if args.worlds_per_family > n_split:
             ap.error("--worlds-per-family: split %s has %d world seeds" % (args.split, n_split))
+    if args.recommended:
+        try:
+            rec = load_recommended()
+        except ValueError as e:
+            ap.error("--recommended: %s" % e)
+        args.pipeline = args.pipeline or rec["pipeline"]
+        args.policy_preset = args.policy_preset or rec["policy_preset"]
+        args.confirm = ["%s=%s" % kv for kv in rec["confirmation"].items()] + list(args.confirm)
+    args.policy_preset = args.policy_preset or "social"
     if args.pipeline:
         from social_active_perception.perception.pipeline import PipelineConfig
 
@@ -930,6 +977,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         summary["classifier_comparison"] = classifier_comparison(records, opts["classifier"],
                                                                  opts["compare_classifiers"])
     summary["options"] = opts
+    if args.record_snapshots and summary.get("gen"):  # the walker path re-scored offline (issue 17 item 5)
+        summary["gen_rescore"] = gen_report.rescore(records, opts["confirmation"])
     atomic_write_json(os.path.join(out, "summary.json"), summary)
     images = plot(summary, records, out)
     command = "run_experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))

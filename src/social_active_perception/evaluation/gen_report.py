@@ -378,3 +378,68 @@ def _policy_rank(policy: str, default_policy: str) -> Tuple[int, str]:
     if policy.startswith("deterministic"):
         return (1, policy)
     return (2, "%d" % BASELINES.index(policy) if policy in BASELINES else policy)
+
+
+WALKER_VARIANTS: Tuple[Tuple[str, Dict[str, Any]], ...] = (
+    ("without the walker path (min_moving_windows 0)", {"min_moving_windows": 0}),
+    ("min_moving_windows 1", {"min_moving_windows": 1}),
+    ("min_moving_windows 2", {"min_moving_windows": 2}),
+    ("min_moving_windows 3", {"min_moving_windows": 3}),
+)
+"""The confirmation variants :func:`rescore` replays recorded snapshots under (issue 17 item 5)."""
+
+
+def rescore(records: List[Dict[str, Any]], confirmation: Dict[str, Any],
+            variants: Sequence[Tuple[str, Dict[str, Any]]] = WALKER_VARIANTS) -> Dict[str, Any]:
+    """Offline re-scoring of the generated runs that kept their snapshots (``--record-snapshots``) under
+    ``confirmation`` (the campaign's rule, a ConfirmationConfig dict) with each variant's overrides:
+    ``{variant: {family: {"runs", "walkers", "walkers_confirmed", "fraction_confirmed", "false_people"}}}``
+    (family ``all`` too). The runs' actions stay those of the campaign's rule (the policy's own tracker
+    and the stop rule used it), so only the scoring changes."""
+    from social_active_perception.evaluation.episode import score_snapshots
+    from social_active_perception.policy.confirmation import ConfirmationConfig
+
+    rs = [r for r in records if r.get("suite") == "gen" and r.get("snapshots") and r["scenario"] in SCENARIOS]
+    out: Dict[str, Any] = {}
+    for name, over in variants:
+        cfg = ConfirmationConfig(**dict(confirmation, **over))
+        acc: Dict[str, Dict[str, List[float]]] = {}
+        for r in rs:
+            s = score_snapshots(r["snapshots"], cfg)
+            walk = set(r.get("walking_ids") or [])
+            n = int(r["n_true_people"])
+            for fam in (r["family"], ALL):
+                a = acc.setdefault(fam, {"walkers": [], "walkers_confirmed": [], "fraction": [], "fp": []})
+                a["walkers"].append(len(walk))
+                a["walkers_confirmed"].append(len(walk & set(s.found)))
+                if n:
+                    a["fraction"].append(len(set(s.found)) / float(n))
+                a["fp"].append(s.false_people)
+        out[name] = {fam: {"runs": len(a["fp"]), "walkers": int(sum(a["walkers"])),
+                           "walkers_confirmed": int(sum(a["walkers_confirmed"])),
+                           "fraction_confirmed": metrics.mean_interval(a["fraction"]),
+                           "false_people": metrics.mean_interval(a["fp"])}
+                     for fam, a in acc.items()}
+    return out
+
+
+def rescore_markdown(res: Dict[str, Any], label: str) -> List[str]:
+    """Markdown table of :func:`rescore` (one row per variant and family)."""
+    if not res:
+        return []
+    lines = ["### Walkers: the tracked rule with and without the walker path (%s)" % label, "",
+             "The campaign's runs re-scored offline from their recorded perception windows (`--record-snapshots`, "
+             "evaluation/episode.score_snapshots) under each variant of the confirmation rule; the robot's actions "
+             "are those of the campaign's rule. *walkers confirmed*: ground-truth walking people matched by a "
+             "confirmed track in some window.", "",
+             "| variant | family | runs | walkers confirmed | fraction confirmed | false people / run |",
+             "|---|---|---:|---|---|---|"]
+    for name, per in res.items():
+        for fam in sorted(per, key=lambda f: (f == ALL, f)):
+            s = per[fam]
+            lines.append("| %s | %s | %d | %s | %s | %s |" % (
+                name, "**%s**" % fam if fam == ALL else fam, s["runs"],
+                "%d of %d" % (s["walkers_confirmed"], s["walkers"]) if s["walkers"] else "-",
+                fmt_ci(s["fraction_confirmed"], 3), fmt_ci(s["false_people"])))
+    lines.append("")
+    return lines
