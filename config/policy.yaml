@@ -152,3 +152,10 @@ confirmation:
   max_leg_radius: 0.06        # m, ... and <= this
   min_footprint_views: 0      # measured outlines a still track needs (0: unmeasured tracks are not vetoed)
   moving_spread: 0.5          # m, a track whose detections spread farther moved: no footprint veto
+  # Beyond the thesis: walkers (policy/confirmation.py). A track flagged moving by the perception tracker
+  # (DetectedPeople.moving; pipelines with +track) in this many windows is confirmed once its median
+  # confidence reaches min_median_confidence, without the viewpoint baseline, hit ratio and footprint veto
+  # (0: off; without a tracker nothing changes). 2 chosen on the generated tune range (docs/RESULTS.md
+  # "Experiments: tune range", walkers table: 1 confirms more corridor walkers but adds false people there).
+  min_moving_windows: 2
+  moving_speed: 1.5           # m/s, a moving detection joins a track moving when last seen within gate + this x dt
