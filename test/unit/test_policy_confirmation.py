@@ -449,6 +449,7 @@ def test_people_first_does_not_go_round_a_person_who_fills_the_corridor():
 
 # ---------------------------------------------------------------- walkers (the tracker's moving flag)
 WALK = replace(TRACKED, min_moving_windows=2)
+STILL = replace(TRACKED, min_moving_windows=0)  # the rule before walkers
 
 
 def _walker_windows(cfg, flags, robot=(0.0, 0.0, 0.0), speed=1.2, gap=5.0):
@@ -464,14 +465,15 @@ def _walker_windows(cfg, flags, robot=(0.0, 0.0, 0.0), speed=1.2, gap=5.0):
 
 def test_a_walker_seen_moving_in_k_windows_is_confirmed_without_the_robot_moving():
     # the robot stands still, the walker is never at the same place twice: the still-window rule cannot confirm it
-    _, still_rule = _walker_windows(TRACKED, [True, True, True])
+    assert TRACKED == WALK  # the shipped rule has the walker path on
+    _, still_rule = _walker_windows(STILL, [True, True, True])
     assert still_rule == [False, False, False]
     t, walker_rule = _walker_windows(WALK, [True, True, True])
     assert walker_rule == [False, True, True]  # confirmed in the 2nd moving window
     assert len(t.tracks) == 1 and t.tracks[0].moving_windows == 3  # one track: the gate followed the walker
     # k = 1: the first moving window is enough; k = 3: the third
-    assert _walker_windows(replace(TRACKED, min_moving_windows=1), [True, True])[1] == [True, True]
-    assert _walker_windows(replace(TRACKED, min_moving_windows=3), [True, True, True])[1] == [False, False, True]
+    assert _walker_windows(replace(STILL, min_moving_windows=1), [True, True])[1] == [True, True]
+    assert _walker_windows(replace(STILL, min_moving_windows=3), [True, True, True])[1] == [False, False, True]
 
 
 def test_walker_rule_needs_moving_flags_and_confidence():

@@ -95,6 +95,7 @@ def test_golden_config_dicts_rebuild_the_same_configs():
     assert cfg.to_dict() == r["policy_config"]
     conf = ConfirmationConfig(**r["confirmation"]).to_dict()
     assert {k: conf[k] for k in r["confirmation"]} == r["confirmation"]
-    # keys added after the recording keep their defaults there: the walker path is off (min_moving_windows 0)
-    assert {k: v for k, v in conf.items() if k not in r["confirmation"]} == {"min_moving_windows": 0,
+    # keys added after the recording take the code's defaults: the walker path (min_moving_windows) acts only on
+    # the perception tracker's moving flags, which the recordings (pipelines without a tracker) do not have
+    assert {k: v for k, v in conf.items() if k not in r["confirmation"]} == {"min_moving_windows": 2,
                                                                              "moving_speed": 1.5}

@@ -99,7 +99,7 @@ class ConfirmationConfig:
     min_leg_radius: float = 0.04
     max_leg_radius: float = 0.06
     min_pair_radius: float = 0.09
-    min_moving_windows: int = 0
+    min_moving_windows: int = 2
     moving_speed: float = 1.5
 
     def __post_init__(self) -> None:
