@@ -84,7 +84,8 @@ def write_goal_file(path: str, rows: List[Dict[str, Any]], command: str, section
 
 
 def load_goal_files(directory: str = GOALS_DIR) -> List[Dict[str, Any]]:
-    """Every ``*.json`` of ``directory`` (sorted by name), each with its ``name`` (file stem) added."""
+    """Every goal file (a ``*.json`` object with ``rows``; other JSON data there is skipped) of ``directory``
+    (sorted by name), each with its ``name`` (file stem) added."""
     out = []
     for path in sorted(glob.glob(os.path.join(directory, "*.json"))):
         try:
@@ -92,7 +93,9 @@ def load_goal_files(directory: str = GOALS_DIR) -> List[Dict[str, Any]]:
                 data = json.load(f)
         except ValueError as e:
             raise GoalFileError("%s: not JSON (%s)" % (path, e)) from e
-        if not isinstance(data, dict) or not isinstance(data.get("rows"), list) or "command" not in data:
+        if not isinstance(data, dict) or "rows" not in data:
+            continue  # other data kept beside the goal files (e.g. threshold_choice.json), not a goal file
+        if not isinstance(data.get("rows"), list) or "command" not in data:
             raise GoalFileError("%s: needs an object with `command` and a `rows` list" % path)
         data["rows"] = check_rows(data["rows"], path)
         data["name"] = os.path.splitext(os.path.basename(path))[0]

@@ -38,6 +38,9 @@ def test_plan_jobs_runs_the_first_worlds_of_the_split_and_baselines_in_their_fam
     assert len(base) == 3 * 2 * len(BASELINES) and {j[2] for j in base} == {"-"}
     assert all(j[1].startswith("gen_hall_") for j in base)
     assert len({experiments.run_key(*j) for j in jobs}) == len(jobs)
+    # world seed by world seed: a campaign stopped early has every family
+    order = list(dict.fromkeys(j[1] for j in jobs))
+    assert order[:4] == ["gen_lab_10000", "gen_office_10000", "gen_corridor_10000", "gen_hall_10000"]
     test = experiments.plan_jobs(_args(split="test", families=["corridor"], worlds_per_family=2, gen_seeds=1))
     assert sorted({j[1] for j in test}) == ["gen_corridor_20000", "gen_corridor_20001"]
     # gen+airport: the split's worlds and the airport, no lab configuration
@@ -170,6 +173,8 @@ def test_goals_table_from_goal_files(tmp_path):
     assert md.read_text().count("## Goals") == 1 and "| 17 | g1 | 0.5 | 0.4-0.6 | test | **no** |" in md.read_text()
     with pytest.raises(goals_table.GoalFileError):
         goals_table.write_goal_file(str(d / "bad.json"), [{"goal": "x"}], "cmd")
+    (d / "threshold_choice.json").write_text(json.dumps({"chosen": 0.75}))  # other data beside them: skipped
+    assert [f["name"] for f in goals_table.load_goal_files(str(d))] == ["detection", "experiments_test"]
     (d / "bad.json").write_text(json.dumps({"command": "c", "rows": [dict(row, met="maybe")]}))
     with pytest.raises(goals_table.GoalFileError, match="bad.json"):
         goals_table.load_goal_files(str(d))

@@ -191,15 +191,19 @@ def plan_jobs(args) -> List[Tuple[str, str, str, str, int]]:
         families = list(getattr(args, "families", None) or worldgen.load_worldgen_config().families)
         baseline_families = set(getattr(args, "baseline_families", None) or ())
         names = worldgen.split_world_names(split, families, int(getattr(args, "worlds_per_family", 10)))
+        # world seed by world seed, every family each time: a campaign stopped early has all families
+        names.sort(key=lambda w: (worldgen.parse_world_name(w)[1], families.index(worldgen.parse_world_name(w)[0])))
+        gen_jobs = []
         for world in names:
             family = worldgen.parse_world_name(world)[0]  # type: ignore[index]
             for seed in range(first, first + int(getattr(args, "gen_seeds", 1))):
                 for policy in dets:
                     for scenario in args.scenarios:
-                        jobs.append((GEN_SUITE, world, scenario, policy, seed))
+                        gen_jobs.append((GEN_SUITE, world, scenario, policy, seed))
                 if family in baseline_families:
                     for policy in BASELINES:
-                        jobs.append((GEN_SUITE, world, "-", policy, seed))
+                        gen_jobs.append((GEN_SUITE, world, "-", policy, seed))
+        jobs += gen_jobs  # after the lab / airport suites, world seed by world seed
     return jobs
 
 
@@ -874,7 +878,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--dqn-model", default=None, help="train_dqn checkpoint: adds policy 'dqn' to the airport suite")
     ap.add_argument("--min-support", type=int, default=1,
                     help="scans of a window a person must be detected in (1 = any detection, as the thesis)")
-    ap.add_argument("--conf-thresh", type=float, default=0.35, help="detection confidence threshold (thesis 0.35)")
+    ap.add_argument("--conf-thresh", type=float, default=None,
+                    help="detection confidence threshold (default: the --pipeline's own, else the thesis' 0.35)")
     ap.add_argument("--lab-stop-rules", nargs="*", choices=sorted(LAB_SUITES), default=["any", "tracked"],
                     help="lab suites to run: any = suite lab (thesis: stop when all detected once), tracked = suite "
                          "lab_tracked (stop when all confirmed)")
@@ -938,7 +943,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         except (ValueError, KeyError) as e:
             ap.error("--pipeline: %s" % e)
         args.classifier = args.classifier or pipe.classifier
+        args.conf_thresh = pipe.conf_thresh if args.conf_thresh is None else args.conf_thresh
     args.classifier = args.classifier or "adaptive"
+    args.conf_thresh = 0.35 if args.conf_thresh is None else args.conf_thresh
     if args.section is None:
         args.section = ("Experiments: %s range" % args.split) if args.split else DEFAULT_SECTION
     try:
