@@ -4,6 +4,6 @@
 # robot's launch files take the same values (README "Experiments and results"). The other presets and
 # pipelines stay documented experiments (docs/RESULTS.md "Experiments: tune range" presets table).
 recommended:
-  pipeline: default+track        # perception pipeline (config/perception.yaml): its `default` detector + the tracker (moving flags for the walker rule)
+  pipeline: default              # perception pipeline: config/perception.yaml `default` (recommended: the final detector with its tracker, whose moving flags the walker rule reads)
   policy_preset: social_confirm_auto  # config/policy.yaml preset
   confirmation: {}               # overrides of config/policy.yaml `confirmation` (empty: that block as it is, walker rule included)

@@ -5,11 +5,11 @@
 # A pipeline = `defaults` below, then the keys of its entry under `pipelines` (nested keys merge).
 # Besides these names, `hybrid_<preset>`, `gated_<preset>`, `veto_<preset>` and `template_<preset>` are
 # built for any leg classifier preset (thesis | adaptive | denoised | approach), see pipeline.py.
-default: dr_spaam            # the pipeline the nodes and commands use when none is named
+default: recommended         # the pipeline the nodes and commands use when none is named (issue 15: chosen on the tune sets, docs/RESULTS.md)
 defaults:
   classifier: denoised       # leg classifier preset (leg_classifier.PRESETS): LIKELY / UNDEFINED points, fusion, hybrid input
   conf_thresh: 0.35          # thesis: published people need this confidence
-  output: detections         # detections (per scan) | tracks (tracker output; needs tracker/enabled)
+  output: detections         # detections (per scan) | tracks (tracker output) | fused (per-scan detections, confidence averaged with their track's); the last two need tracker/enabled
   detector:
     kind: dr_spaam           # dr_spaam (network checkpoint, DR-SPAAM or DROW3) | geometric | template (LIKELY groups) | leg_pairs (paired LIKELY legs) | none
     checkpoint: models/dr_spaam_w0125_s4.safetensors   # relative to the package root (kind dr_spaam)
@@ -36,7 +36,14 @@ defaults:
   tracker:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
-  dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4)
+  recommended:                # issue 15's choice (tune sets only): the real-data network, confidences fused with the tracker's
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms (models/README.md)
+    tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
+    output: fused             # per-scan detections, confidence = mean of the detector's and the track's
+    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
+  drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+  dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4; the simulator-trained checkpoint)
   drow3:                     # the same with the DROW3 checkpoint (no memory)
     detector: {checkpoint: models/drow3_w0125_s4.safetensors}
   thesis:                    # the thesis' "pre-processing + DR-SPAAM": the network on scan_likely of the thesis classifier
