@@ -42,9 +42,10 @@ PENDING: Tuple[Tuple[str, int, Tuple[str, ...], str], ...] = (
                        "real bag, whole bag: AP0.5 above the geometric floor",
                        "held-out simulated worlds: AP0.5 >= 0.90 (768-beam layout and TIAGo layout)",
                        "generated worlds with clutter: no cone / table leg / bin above the threshold in more than 5% "
-                       "of scans",
-                       "shipped detector >= 30 scans/s on one thread (goal 100/s)"),
-     "scripts/evaluate_detector (docs/RESULTS.md ## Detection) and the pipeline benchmark (docs/BENCHMARKS.md)"),
+                       "of scans"),
+     "scripts/evaluate_detector (docs/results/detection.json, docs/RESULTS.md ## Detection)"),
+    ("pipeline_speed", 15, ("shipped detector >= 30 scans/s on one thread (goal 100/s)",),
+     "benchmarks/bench_pipeline.py (docs/BENCHMARKS.md; no goal file yet)"),
     ("experiments_test", 17, ("everyone confirmed in >= 95% of runs", "<= 0.1 false people per run",
                               "0 robot-driven collisions",
                               "DANGER reaches its first confirmed person in fewer actions than DISCOVER",
@@ -93,6 +94,8 @@ def load_goal_files(directory: str = GOALS_DIR) -> List[Dict[str, Any]]:
                 data = json.load(f)
         except ValueError as e:
             raise GoalFileError("%s: not JSON (%s)" % (path, e)) from e
+        if isinstance(data, dict) and "rows" not in data and isinstance(data.get("goals"), list):
+            data = detection_goal_file(data, path)
         if not isinstance(data, dict) or "rows" not in data:
             continue  # other data kept beside the goal files (e.g. threshold_choice.json), not a goal file
         if not isinstance(data.get("rows"), list) or "command" not in data:
@@ -101,6 +104,29 @@ def load_goal_files(directory: str = GOALS_DIR) -> List[Dict[str, Any]]:
         data["name"] = os.path.splitext(os.path.basename(path))[0]
         out.append(data)
     return out
+
+
+DETECTION_COMMAND = "scripts/evaluate_detector"
+DETECTION_SPLITS = (("real_", "real bag general_tracking_moving_1 (evaluation only)"),
+                    ("sim_", "held-out simulated worlds"), ("clutter_", "generated test worlds"))
+
+
+def detection_goal_file(data: Dict[str, Any], where: str) -> Dict[str, Any]:
+    """The detection report's JSON (perception/dr_spaam/report.py: ``goals`` = [{id, text, pipeline, value,
+    target, op, met}]) as a goal file of issue 15 (its numbers as the report wrote them)."""
+    rows = []
+    for i, g in enumerate(data["goals"]):
+        if not isinstance(g, dict) or not {"id", "text", "value", "target", "op", "met"} <= set(g):
+            raise GoalFileError("%s: goals[%d] needs id, text, value, target, op, met" % (where, i))
+        value = g["value"]
+        rows.append({"issue": 15, "goal": "%s %s %s (pipeline %s)" % (g["text"], g["op"], g["target"],
+                                                                      g.get("pipeline", "?")),
+                     "value": "n/a" if value is None else "%.3f" % float(value), "ci": "-",
+                     "split": next((label for prefix, label in DETECTION_SPLITS if str(g["id"]).startswith(prefix)),
+                                   "-"),
+                     "met": None if g["met"] is None else bool(g["met"])})
+    return {"command": str(data.get("command") or DETECTION_COMMAND), "date": data.get("date", "?"),
+            "section": "Detection", "rows": rows}
 
 
 def anchor(title: str) -> str:

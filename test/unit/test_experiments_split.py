@@ -174,6 +174,14 @@ def test_goals_table_from_goal_files(tmp_path):
     with pytest.raises(goals_table.GoalFileError):
         goals_table.write_goal_file(str(d / "bad.json"), [{"goal": "x"}], "cmd")
     (d / "threshold_choice.json").write_text(json.dumps({"chosen": 0.75}))  # other data beside them: skipped
+    # the detection report's own JSON (perception/dr_spaam/report.py goals) is read as issue 15's rows
+    det = goals_table.detection_goal_file({"goals": [{"id": "real_span_vs_floor", "text": "span AP / floor",
+                                                      "pipeline": "recommended", "value": 1.62, "target": 1.5,
+                                                      "op": ">=", "met": True}]}, "detection.json")
+    assert det["rows"] == [{"issue": 15, "goal": "span AP / floor >= 1.5 (pipeline recommended)", "value": "1.620",
+                            "ci": "-", "split": "real bag general_tracking_moving_1 (evaluation only)", "met": True}]
+    with pytest.raises(goals_table.GoalFileError, match="goals"):
+        goals_table.detection_goal_file({"goals": [{"id": "x"}]}, "detection.json")
     assert [f["name"] for f in goals_table.load_goal_files(str(d))] == ["detection", "experiments_test"]
     (d / "bad.json").write_text(json.dumps({"command": "c", "rows": [dict(row, met="maybe")]}))
     with pytest.raises(goals_table.GoalFileError, match="bad.json"):
