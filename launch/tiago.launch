@@ -20,8 +20,8 @@
   <arg name="scenario" default="DISCOVER" doc="DISCOVER | DANGER (thesis Eq 5.8)"/>
   <arg name="policy" default="deterministic" doc="deterministic | learned | dqn (with model)"/>
   <arg name="model" default="" doc="checkpoint of policy learned | dqn"/>
-  <arg name="preset" default="social"
-       doc="config/policy.yaml preset: social (Table 5.23 distances + map-aware goals: goals land in free, reachable space of PAL's map) | thesis_examples | table_5_23 | social_confirm_auto | ..."/>
+  <arg name="preset" default="social_confirm_auto"
+       doc="config/policy.yaml preset (default: the recommended one of config/experiments.yaml, chosen on the tune range): social_confirm_auto | social (Table 5.23 distances + map-aware goals: goals land in free, reachable space of PAL's map) | thesis_examples | table_5_23 | social_confirm_auto | ..."/>
 
   <!-- Perception. The detector (dr_spaam_node) runs ONE pipeline of config/perception.yaml, named by
        `pipeline`; '' = that file's `default:` (the recommended pipeline, whichever it names), so the
