@@ -363,6 +363,23 @@ def clutter_episodes(worlds: Sequence[Any], rng: np.random.Generator, layout: st
     return out
 
 
+def clutter_near(det: Any, f: ClutterFrame) -> Dict[str, np.ndarray]:
+    """Per clutter class visible in scan ``f``: (K,) bool over the detections ``det`` (K, 2), laser
+    frame, that lie within :data:`CLUTTER_RADIUS` of a visible part of the class and not within 0.5 m
+    of a person (the rule of :func:`clutter_counts`)."""
+    det = np.asarray(det, dtype=np.float64).reshape(-1, 2)
+    free = np.ones(len(det), dtype=bool)
+    if len(det) and len(f.people):
+        dp = np.hypot(det[:, None, 0] - f.people[None, :, 0], det[:, None, 1] - f.people[None, :, 1])
+        free = dp.min(axis=1) > 0.5
+    out = {}
+    for c in set(f.classes):
+        q = f.parts[[k for k, cc in enumerate(f.classes) if cc == c]]
+        d = np.hypot(q[:, None, 0] - det[None, :, 0], q[:, None, 1] - det[None, :, 1])
+        out[c] = free & (d <= CLUTTER_RADIUS).any(axis=0)
+    return out
+
+
 def clutter_counts(people: Sequence[Sequence[np.ndarray]], episodes: Sequence[Sequence[ClutterFrame]]
                    ) -> Dict[str, Dict[str, Any]]:
     """Per clutter class: ``trials`` (scored scans in which a part of the class is visible) and ``false``
@@ -374,16 +391,9 @@ def clutter_counts(people: Sequence[Sequence[np.ndarray]], episodes: Sequence[Se
         for det, f in zip(dets, ep):
             if not f.scored or not f.classes:
                 continue
-            det = np.asarray(det, dtype=np.float64).reshape(-1, 2)
-            if len(det) and len(f.people):
-                dp = np.hypot(det[:, None, 0] - f.people[None, :, 0], det[:, None, 1] - f.people[None, :, 1])
-                det = det[dp.min(axis=1) > 0.5]
-            for c in set(f.classes):
-                q = f.parts[[k for k, cc in enumerate(f.classes) if cc == c]]
+            for c, near in clutter_near(det, f).items():
                 counts[c][0] += 1
-                if len(det):
-                    d = np.hypot(q[:, None, 0] - det[None, :, 0], q[:, None, 1] - det[None, :, 1])
-                    counts[c][1] += int((d <= CLUTTER_RADIUS).any())
+                counts[c][1] += int(near.any())
     return {c: {"trials": n, "false": k, "share": (k / n if n else float("nan"))} for c, (n, k) in counts.items()}
 
 

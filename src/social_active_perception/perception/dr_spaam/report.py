@@ -154,9 +154,7 @@ def real_set(bag: Optional[str] = None, scan_topic: str = data.EVAL_SCAN_TOPIC, 
              fov: Optional[Tuple[float, float]] = None, max_scans: Optional[int] = None) -> RealSet:
     """The evaluation bag (``bag`` None), or another labelled bag for a smoke test: a positive training
     bag (its leg labels paired into people, window +-15 deg unless ``fov``) or any bag with ``gt_topic``.
-    Poses for the tracker: the bag's odom tf, else scan-matching odometry (:mod:`..scan_odometry`)."""
-    from social_active_perception.perception.scan_odometry import odometry_poses
-
+    Poses for the tracker: the bag's odom tf, else scan-matching odometry (:func:`.data.laser_poses`)."""
     path = bag or data.real_path(data.EVAL_BAG)
     is_eval = os.path.basename(path) == os.path.basename(data.EVAL_BAG) or bag is None
     with data.bag_file(path) as p:
@@ -171,15 +169,7 @@ def real_set(bag: Optional[str] = None, scan_topic: str = data.EVAL_SCAN_TOPIC, 
             fov = fov or (data.EVAL_FOV_DEG if is_eval else None)
         items = items[:max_scans] if max_scans else items
         scans = [it.scan for it in items]
-        poses, pose_source = None, "the bag's odom tf"
-        if "/tf" in topics:
-            try:
-                poses = data.scan_poses(p, scans)
-            except KeyError:  # the tf tree does not reach odom
-                poses = None
-        if poses is None:
-            poses, _ = odometry_poses(scans)
-            pose_source = "scan-matching odometry (the bag has no odom tf)"
+        poses, pose_source = data.laser_poses(p, scans)
     seq = RunSequence(os.path.basename(path), [(s.ranges, s.angles, s.range_min, s.range_max) for s in scans],
                       np.array([s.stamp for s in scans]), poses)
     return RealSet(os.path.basename(path).split(".")[0], items, fov, [seq], evaluation.annotated_span(items, fov), is_eval,

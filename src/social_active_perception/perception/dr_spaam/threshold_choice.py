@@ -75,10 +75,9 @@ def table(real: Dict[float, Dict[str, float]], sim: Dict[float, Dict[str, float]
 def clutter_best_confidences(pipeline: Any, episodes: Sequence[Sequence[Any]], angles: np.ndarray, range_min: float,
                              range_max: float) -> Dict[str, List[float]]:
     """Per clutter class, one value per scored scan in which a part of the class is visible: the
-    highest pre-threshold confidence of a detection within ``CLUTTER_RADIUS`` of such a part and not
-    within 0.5 m of a person (0 when none): the rule of :func:`.evaluation.evaluate_clutter` for every
-    threshold at once."""
-    from .evaluation import CLUTTER_CLASSES, CLUTTER_RADIUS
+    highest pre-threshold confidence of a detection on it (:func:`.evaluation.clutter_near`; 0 when
+    none), so that :func:`.evaluation.clutter_counts`' share is known for every threshold at once."""
+    from .evaluation import CLUTTER_CLASSES, clutter_near
 
     best: Dict[str, List[float]] = {c: [] for c in CLUTTER_CLASSES}
     for ep in episodes:
@@ -88,16 +87,7 @@ def clutter_best_confidences(pipeline: Any, episodes: Sequence[Sequence[Any]], a
             res = pipeline.process(f.ranges, angles, range_min, range_max, f.stamp, f.pose, f.pose, points=False)
             if not f.scored or not f.classes:
                 continue
-            det, conf = res.candidates_xy, res.candidates_conf
-            if len(det) and len(f.people):
-                dp = np.hypot(det[:, None, 0] - f.people[None, :, 0], det[:, None, 1] - f.people[None, :, 1])
-                keep = dp.min(axis=1) > 0.5
-                det, conf = det[keep], conf[keep]
-            for c in set(f.classes):
-                q = f.parts[[k for k, cc in enumerate(f.classes) if cc == c]]
-                m = 0.0
-                if len(det):
-                    near = (np.hypot(q[:, None, 0] - det[None, :, 0], q[:, None, 1] - det[None, :, 1]) <= CLUTTER_RADIUS).any(axis=0)
-                    m = float(conf[near].max()) if near.any() else 0.0
-                best[c].append(m)
+            conf = np.asarray(res.candidates_conf, dtype=np.float64)
+            for c, near in clutter_near(res.candidates_xy, f).items():
+                best[c].append(float(conf[near].max()) if near.any() else 0.0)
     return best
