@@ -14,7 +14,7 @@
   <arg name="fps" default="10"/>
   <arg name="size" default="1280x720"/>
   <arg name="config" default="$(find social_active_perception)/rviz/active_perception.rviz"/>
-  <arg name="fixed_frame" default="" doc="RViz fixed frame (empty: the config's, map; odom works without a map)"/>
+  <arg name="fixed_frame" default="" doc="RViz fixed frame (empty: the config's, map; odom works without a map; auto: map if localised within 5 s, else odom)"/>
   <arg name="target_frame" default="" doc="frame the top-down view follows (empty: the config's, base_footprint; '&lt;Fixed Frame&gt;' = a fixed view)"/>
   <arg name="center" default="" doc="view centre X,Y in m (an offset from target_frame when one is followed; empty: the config's)"/>
   <arg name="scale" default="" doc="view scale in px per m (empty: the config's)"/>

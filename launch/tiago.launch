@@ -61,7 +61,7 @@
   <arg name="rviz" default="false" doc="start RViz with rviz/active_perception.rviz on $DISPLAY"/>
   <arg name="record" default="false" doc="record RViz headlessly (record_rviz: Xvfb + ffmpeg) until shutdown"/>
   <arg name="record_out" default="" doc="folder of the recording (empty: runs/rviz-TIMESTAMP in the package)"/>
-  <arg name="fixed_frame" default="map" doc="RViz fixed frame: map; odom when there is no map / localisation yet"/>
+  <arg name="fixed_frame" default="auto" doc="RViz fixed frame; auto: map if tf map -> base_footprint is fresh within 5 s of RViz's start (localised), else odom (rviz_fixed_frame)"/>
   <arg name="plan_topic" default="/move_base/GlobalPlanner/plan" doc="nav_msgs/Path of the planner shown in RViz (PAL's global planner)"/>
   <arg name="footprint_diameter" default="0.55" doc="m, TIAGo base footprint (radius 0.275 m) drawn in RViz"/>
   <arg name="use_sim_time" default="false" doc="true only to replay a bag with --clock or to try this file on the simulator"/>
@@ -108,7 +108,8 @@
 
   <!-- RViz on the workstation's display, with the footprint disc (a latched, frame-locked Marker) -->
   <group if="$(arg rviz)">
-    <node pkg="rviz" type="rviz" name="rviz" args="-d $(find social_active_perception)/rviz/active_perception.rviz -f $(arg fixed_frame)">
+    <node pkg="social_active_perception" type="rviz_fixed_frame" name="rviz"
+          args="--frame $(arg fixed_frame) -- -d $(find social_active_perception)/rviz/active_perception.rviz">
       <remap from="move_base/plan" to="$(arg plan_topic)"/>
     </node>
     <node pkg="rostopic" type="rostopic" name="rviz_footprint"

@@ -5,7 +5,7 @@ Publishes what the real robot's driver, localisation and navigation give ``tiago
 * ``scan_raw`` (LaserScan, ``~rate`` 15 Hz, SICK TiM571 geometry +-110 deg at 1/3 deg, frame
   ``base_laser_link``): the room's walls and the people's legs of :class:`sim.fake_scene.FakeScene`
   seen from the robot's pose, N(0, ``~noise_sigma``) noise (numpy Generator seeded by ``~seed``);
-* tf: ``map -> odom`` and ``odom -> base_footprint`` on ``/tf`` at ``~tf_rate`` (stamped
+* tf: ``map -> odom`` (only while ``~localised``) and ``odom -> base_footprint`` on ``/tf`` at ``~tf_rate`` (stamped
   ``now - ~tf_delay``: a positive delay makes a stale tf), ``base_footprint -> base_laser_link``
   on ``/tf_static``; ``mobile_base_controller/odom`` (Odometry) at ``~tf_rate``;
 * ``map`` (OccupancyGrid of the empty room, latched) when ``~publish_map``;
@@ -16,7 +16,8 @@ Publishes what the real robot's driver, localisation and navigation give ``tiago
   ``hang`` (never ends; a cancel ends it) or ``reject`` (rejected at once).
 
 Switchable at run time (a test publishes, latched or not): ``fake_tiago/scan_enabled`` (Bool: false
-stops the laser), ``fake_tiago/tf_enabled`` (Bool: false stops ``/tf``), ``fake_tiago/move_base_mode``
+stops the laser), ``fake_tiago/tf_enabled`` (Bool: false stops ``/tf``), ``fake_tiago/localised``
+(Bool: false stops ``map -> odom``, as before AMCL is initialised), ``fake_tiago/move_base_mode``
 (String). ``fake_tiago/events`` (String, one JSON object per event: ``goal``, ``cancel``, ``result``
 with the goal's x, y, the outcome and the ROS time) tells a test what move_base saw.
 
@@ -24,7 +25,7 @@ Private parameters (defaults): ~rate (15 Hz), ~noise_sigma (0.01 m), ~seed (0), 
 ([-2, -3.5, 7, 3.5] m: xmin, ymin, xmax, ymax in map), ~people ([[2.0, 0.7], [3.0, -0.6],
 [5.0, 1.5]] m in map: 2 and 3 m ahead, where the leg classifier's ``approach`` preset finds LIKELY
 points, and one at 5 m, UNDEFINED), ~robot_pose ([0, 0, 0]: x, y, yaw of base_footprint in map),
-~publish_map (true), ~scan_enabled (true), ~tf_enabled (true), ~tf_rate (30 Hz), ~tf_delay (0 s),
+~publish_map (true), ~scan_enabled (true), ~tf_enabled (true), ~localised (true), ~tf_rate (30 Hz), ~tf_delay (0 s),
 ~amcl_pose_std (0 m = no amcl_pose), ~move_base_mode (succeed), ~move_base_delay (1.0 s),
 ~teleport (true). A bad parameter: one line naming it, exit 2.
 """
@@ -103,6 +104,7 @@ class FakeTiago:
         self.publish_map = _flag(p, "publish_map", True)
         self.scan_enabled = _flag(p, "scan_enabled", True)
         self.tf_enabled = _flag(p, "tf_enabled", True)
+        self.localised = _flag(p, "localised", True)
         self.tf_rate = _number(p, "tf_rate", 30.0, 0.0, strict=True)
         self.tf_delay = _number(p, "tf_delay", 0.0, 0.0)
         self.amcl_pose_std = _number(p, "amcl_pose_std", 0.0, 0.0)
@@ -129,6 +131,7 @@ class FakeTiago:
             self.pub_map.publish(grid_to_msg(self.scene.occupancy(), "map", rospy.Time.now()))
         rospy.Subscriber("fake_tiago/scan_enabled", Bool, self.on_flag, callback_args="scan_enabled", queue_size=5)
         rospy.Subscriber("fake_tiago/tf_enabled", Bool, self.on_flag, callback_args="tf_enabled", queue_size=5)
+        rospy.Subscriber("fake_tiago/localised", Bool, self.on_flag, callback_args="localised", queue_size=5)
         rospy.Subscriber("fake_tiago/move_base_mode", String, self.on_mode, queue_size=5)
         self.server = actionlib.ActionServer("move_base", MoveBaseAction, self.on_goal, self.on_cancel, auto_start=False)
         self.server.start()
@@ -183,13 +186,15 @@ class FakeTiago:
 
     def publish_tf(self, _event=None) -> None:
         with self.lock:
-            enabled = self.tf_enabled
+            enabled, localised = self.tf_enabled, self.localised
         if not enabled:
             return
         stamp = rospy.Time.now() - rospy.Duration(self.tf_delay)
         x, y, yaw = self.robot_pose()
-        self.tf_pub.sendTransform([transform_msg("map", "odom", 0.0, 0.0, 0.0, stamp),
-                                   transform_msg("odom", "base_footprint", x, y, yaw, stamp)])
+        transforms = [transform_msg("odom", "base_footprint", x, y, yaw, stamp)]
+        if localised:
+            transforms.append(transform_msg("map", "odom", 0.0, 0.0, 0.0, stamp))
+        self.tf_pub.sendTransform(transforms)
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "odom", "base_footprint"
         odom.pose.pose.position.x, odom.pose.pose.position.y = float(x), float(y)

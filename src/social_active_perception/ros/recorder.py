@@ -128,6 +128,20 @@ def xvfb_command(display: int, size: Tuple[int, int] = DEFAULT_SIZE, depth: int 
     ]
 
 
+def resolve_auto_frame(env: Dict[str, str], wait: float = 5.0) -> str:
+    """``map`` if the robot is localised in it, else ``odom`` (ros/fixed_frame.py, in a child: no rospy here)."""
+    cmd = [sys.executable, "-m", "social_active_perception.ros.fixed_frame", "--print", "--wait", str(wait)]
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, env=env,
+                             timeout=wait + 30.0)
+    except subprocess.TimeoutExpired:
+        raise RecorderError("choosing the fixed frame (%s) did not finish" % " ".join(cmd)) from None
+    frame = out.stdout.strip().splitlines()[-1] if out.stdout.strip() else ""
+    if out.returncode != 0 or not frame:
+        raise RecorderError("choosing the fixed frame failed (exit %d): %s" % (out.returncode, out.stderr.strip()[-500:]))
+    return frame
+
+
 def rviz_command(config: str, fixed_frame: Optional[str] = None, rviz: str = "rviz") -> List[str]:
     """``rviz -d config [-f frame]``."""
     cmd = [rviz, "-d", config]
@@ -650,6 +664,8 @@ class RvizRecorder:
                 % self.env.get("ROS_MASTER_URI", "http://localhost:11311 (ROS_MASTER_URI unset)")
             )
         os.makedirs(self.out_dir, exist_ok=True)
+        if self.fixed_frame == "auto":
+            self.fixed_frame = resolve_auto_frame(self.env)
         if self.codec is None:
             self.codec = pick_video_codec(
                 subprocess.run([ffmpeg, "-hide_banner", "-encoders"], stdout=subprocess.PIPE,
@@ -905,7 +921,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--snapshots", type=parse_times, default=[], help="comma-separated times (s) for PNG snapshots")
     p.add_argument("--config", default=DEFAULT_CONFIG, help="RViz config (default rviz/active_perception.rviz)")
     p.add_argument("-f", "--fixed-frame", type=_optional, default=None,
-                   help="override the fixed frame (rviz -f; the config's is map; odom works without a map)")
+                   help="override the fixed frame (rviz -f; the config's is map; odom works without a map; "
+                   "auto: map if tf map -> base_footprint is fresh within 5 s, else odom)")
     p.add_argument("--target-frame", type=_optional, default=None,
                    help="frame the top-down view follows (the config's: base_footprint); '<Fixed Frame>' = a fixed view")
     p.add_argument("--plan-topic", type=_optional, default=None,
