@@ -150,3 +150,29 @@ def test_farther_keeps_the_outline_seen_from_k_times_the_range():
     assert cp.farther(near, 1) is near
     with pytest.raises(ValueError):
         cp.farther(near, 0)
+
+
+def test_far_factor_keeps_the_cut_within_the_range_cap():
+    near = cp.cut_people(_source(), A, 0.03, 11.0, LEGS)[0]  # at 2 m
+    rng = np.random.default_rng(0)
+    ks = {cp.far_factor(rng, near, (2, 3)) for _ in range(50)}
+    assert ks == {2, 3}  # 2 x 2 m and 3 x 2 m are within 8 m
+    assert {cp.far_factor(rng, near, (2, 3), max_range=5.0) for _ in range(20)} == {2}
+    assert cp.far_factor(rng, near, (2, 3), max_range=3.0) == 1  # not even 2 x fits: as recorded
+
+
+def test_far_composites_paste_people_farther_and_leave_the_near_draws_alone():
+    src = cp.LabelledSequence([SimpleNamespace(ranges=_source(), angles=A, range_min=0.03, range_max=11.0)] * 3,
+                              [np.array([[2.0, 0.0]])] * 3, "src", [LEGS] * 3)
+    tgt = cp.LabelledSequence([SimpleNamespace(ranges=wall_and_circles_ranges(A, 9.0, []), angles=A, range_min=0.03,
+                                               range_max=11.0)] * 4, [np.zeros((0, 2))] * 4, "tgt")
+    far = cp.composite_sample(np.random.default_rng(5), [src], [tgt], seq_len=2, max_people=2, far_share=1.0)
+    r = np.hypot(far[2][:, 0], far[2][:, 1])
+    assert len(r) >= 1 and np.all(np.isclose(r, 4.0) | np.isclose(r, 6.0))
+    # episodes: far=None draws exactly what it drew before (the tune set stays the same)
+    a = cp.composite_episode(np.random.default_rng(3), [src], tgt, 0, 3, n_people=1)
+    b = cp.composite_episode(np.random.default_rng(3), [src], tgt, 0, 3, n_people=1, far=None)
+    np.testing.assert_array_equal(np.stack(a[0]), np.stack(b[0]))
+    c = cp.composite_episode(np.random.default_rng(3), [src], tgt, 0, 3, n_people=1, far=(2, 2))
+    assert all(np.allclose(np.hypot(p[:, 0], p[:, 1]), 4.0) for p in c[1] if len(p))
+    assert sum(len(p) for p in c[1]) > 0

@@ -224,16 +224,33 @@ def _shift_range(cut: PersonCut, n_beams: int) -> Tuple[int, int]:
     return -cut.first_beam, n_beams - cut.first_beam - cut.ranges.size
 
 
+MAX_FAR_RANGE = 8.0
+"""m: a cut moved farther (:func:`farther`) stays within this range (the policy's ``view_range``)."""
+
+
+def far_factor(rng: np.random.Generator, cut: PersonCut, far: Tuple[int, int],
+               max_range: float = MAX_FAR_RANGE) -> int:
+    """A factor ``k`` in ``far`` (lo, hi) for :func:`farther` that keeps the cut within ``max_range``
+    (1 when even ``lo`` would not)."""
+    r0 = max(float(np.hypot(*cut.center)), 1e-6)
+    hi = min(int(far[1]), int(math.floor(max_range / r0)))
+    lo = int(far[0])
+    return int(rng.integers(lo, hi + 1)) if hi >= lo else 1
+
+
 def _overlaps(center: np.ndarray, others: Sequence[np.ndarray], min_distance: float) -> bool:
     return any(float(np.hypot(*(center - o))) < min_distance for o in others)
 
 
 def composite_sample(rng: np.random.Generator, sources: Sequence[LabelledSequence], targets: Sequence[LabelledSequence],
                      seq_len: int = 1, max_people: int = 2, tries: int = 12, min_distance: float = 0.8,
-                     max_bearing_deg: Optional[float] = None) -> Tuple[np.ndarray, Any, np.ndarray, str]:
+                     max_bearing_deg: Optional[float] = None, far_share: float = 0.0,
+                     far: Tuple[int, int] = (2, 3)) -> Tuple[np.ndarray, Any, np.ndarray, str]:
     """One composite: ``seq_len`` consecutive target scans with 1..``max_people`` real people pasted in:
     (ranges (T, N) float32, the last target scan (geometry), people (P, 2) of the last scan incl. the
-    target's own, tag). ``max_bearing_deg``: pasted centres within +- this bearing (None: anywhere)."""
+    target's own, tag). ``max_bearing_deg``: pasted centres within +- this bearing (None: anywhere).
+    ``far_share``: the share of pasted people moved :func:`farther` by a factor in ``far`` (within
+    :data:`MAX_FAR_RANGE`; the source bags' people stand within 5 m)."""
     tgt = targets[int(rng.integers(len(targets)))]
     end = int(rng.integers(seq_len - 1, len(tgt.scans)))
     window = tgt.scans[end - seq_len + 1:end + 1]
@@ -251,6 +268,10 @@ def composite_sample(rng: np.random.Generator, sources: Sequence[LabelledSequenc
         chain = cut_sequence(src.scans, src.legs, k, seq_len, person=int(rng.integers(2)))
         if chain is None:
             continue
+        if far_share > 0 and rng.random() < far_share:
+            kf = far_factor(rng, chain[-1], far)
+            phase = int(rng.integers(kf))
+            chain = [farther(c, kf, phase) for c in chain]
         lo, hi = _shift_range(chain[-1], stack.shape[1])
         if max_bearing_deg is not None:
             b0 = math.atan2(chain[-1].center[1], chain[-1].center[0])
@@ -275,12 +296,15 @@ def composite_sample(rng: np.random.Generator, sources: Sequence[LabelledSequenc
 
 
 def composite_episode(rng: np.random.Generator, sources: Sequence[LabelledSequence], target: LabelledSequence,
-                      start: int, length: int, n_people: int = 2, min_distance: float = 0.8
+                      start: int, length: int, n_people: int = 2, min_distance: float = 0.8,
+                      far: Optional[Tuple[int, int]] = None
                       ) -> Tuple[List[np.ndarray], List[np.ndarray], str]:
     """``length`` consecutive target scans from ``start`` with ``n_people`` real people walking through
     them (each follows its source bag scan by scan with one fixed shift; where its source scan has no
     cut or the placement is refused, the person is absent there and unlabelled): (ranges per scan,
-    people (P, 2) per scan, tag). For evaluation sequences (the tracker, DR-SPAAM's memory)."""
+    people (P, 2) per scan, tag). For evaluation sequences (the tracker, DR-SPAAM's memory).
+    ``far`` (lo, hi): each person is seen :func:`farther` by one factor in that range for the whole
+    episode (within :data:`MAX_FAR_RANGE` at its first scan; None: as recorded)."""
     scans = target.scans[start:start + length]
     out = [np.asarray(s.ranges, dtype=np.float32).copy() for s in scans]
     people: List[List[np.ndarray]] = [[np.asarray(p, dtype=np.float64) for p in np.asarray(target.people[start + k]).reshape(-1, 2)]
@@ -295,7 +319,9 @@ def composite_episode(rng: np.random.Generator, sources: Sequence[LabelledSequen
         if not first:
             continue
         cut0 = first[int(rng.integers(len(first)))]
-        lo, hi = _shift_range(cut0, out[0].size)
+        kf = far_factor(rng, cut0, far) if far is not None else 1
+        phase = int(rng.integers(kf)) if kf > 1 else 0  # no draw as recorded: the same episodes as before
+        lo, hi = _shift_range(farther(cut0, kf, phase), out[0].size)
         if hi <= lo:
             continue
         shift = int(rng.integers(lo, hi + 1))
@@ -309,16 +335,17 @@ def composite_episode(rng: np.random.Generator, sources: Sequence[LabelledSequen
             if d[j] > 0.5:
                 continue
             prev = cuts[j].center
-            center = rotate(cuts[j].center[None, :], shift * cuts[j].increment)[0]
+            cut = farther(cuts[j], kf, phase)
+            center = rotate(cut.center[None, :], shift * cut.increment)[0]
             if _overlaps(center, people[k], min_distance):
                 continue
             s = scans[k]
-            res = paste(out[k], s.angles, s.range_min, s.range_max, cuts[j], shift)
+            res = paste(out[k], s.angles, s.range_min, s.range_max, cut, shift)
             if res is None:
                 continue
             out[k] = res[0]
             people[k].append(res[1])
-        tags.append("%s@%d%+d" % (src.name, k0, shift))
+        tags.append("%s@%d%+d%s" % (src.name, k0, shift, "x%d" % kf if kf > 1 else ""))
     tag = "episode:%s@%d:%s" % (target.name, start, ",".join(tags))
     return out, [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in people], tag
 

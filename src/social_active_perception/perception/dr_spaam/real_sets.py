@@ -15,7 +15,10 @@ TUNE part below; the hand-annotated ``general_tracking_moving_1`` is only ever s
     the bearing window +-90 deg;
   * ``positive``: the held-out positive bags as recorded, scored inside their labelled window
     (+-15 deg, 5 m, :data:`.training.POSITIVE_WINDOW`);
-  * ``negative``: the held-out negative_2 scans as recorded (nobody), scored in +-90 deg.
+  * ``negative``: the held-out negative_2 scans as recorded (nobody), scored in +-90 deg;
+  * ``composite_far``: as ``composite``, each person seen 2-3 times farther
+    (:func:`.composites.farther`, within 8 m: the policy's ``view_range``), because the positive bags'
+    people stand within 5 m and a robot looks farther (only with ``far=True``).
 
 Frames: each scan's laser frame (metres).
 """
@@ -80,23 +83,42 @@ def negative_sequences(split: str, root: Optional[str] = None) -> List[LabelledS
     return out
 
 
-def tune_sequences(root: Optional[str] = None, episodes_per_scanner: int = 12, length: int = 20,
-                   n_people: int = 2, seed: int = 2026) -> Dict[str, List[ScoredSequence]]:
-    """The real tune protocol (module docstring): ``{"composite": [...], "positive": [...], "negative": [...]}``."""
-    rng = np.random.default_rng(seed)
-    sources = positive_sequences("tune", root)
-    negatives = negative_sequences("tune", root)
+FAR_FACTORS = (2, 3)
+"""``composite_far``: each pasted person seen this many times farther (lo, hi)."""
+FAR_SEED_OFFSET = 1
+"""``composite_far`` draws from ``seed + this`` (its own episodes; ``composite`` stays as it was)."""
+
+
+def composite_sequences(sources: Sequence[LabelledSequence], negatives: Sequence[LabelledSequence],
+                        rng: np.random.Generator, episodes_per_scanner: int, length: int, n_people: int,
+                        far: Optional[Tuple[int, int]] = None) -> List[ScoredSequence]:
+    """Composite episodes (:func:`.composites.composite_episode`) spread over each target scanner."""
     comp: List[ScoredSequence] = []
     for tgt in negatives:
         starts = np.linspace(0, max(0, len(tgt.scans) - length), episodes_per_scanner).astype(int)
         for s in starts:
-            ranges, people, tag = composite_episode(rng, sources, tgt, int(s), length, n_people)
+            ranges, people, tag = composite_episode(rng, sources, tgt, int(s), length, n_people, far=far)
             scans = [_with_ranges(sc, r) for sc, r in zip(tgt.scans[s:s + length], ranges)]
             comp.append(ScoredSequence(scans, people, TUNE_WINDOW, tag))
+    return comp
+
+
+def tune_sequences(root: Optional[str] = None, episodes_per_scanner: int = 12, length: int = 20,
+                   n_people: int = 2, seed: int = 2026, far: bool = False) -> Dict[str, List[ScoredSequence]]:
+    """The real tune protocol (module docstring): ``{"composite": [...], "positive": [...], "negative": [...]}``
+    (and ``"composite_far"`` with ``far``)."""
+    sources = positive_sequences("tune", root)
+    negatives = negative_sequences("tune", root)
+    comp = composite_sequences(sources, negatives, np.random.default_rng(seed), episodes_per_scanner, length,
+                               n_people)
     pos = [ScoredSequence(list(src.scans), [np.asarray(p) for p in src.people], POSITIVE_WINDOW, src.name)
            for src in sources]
     neg = [ScoredSequence(list(t.scans), list(t.people), TUNE_WINDOW, t.name) for t in negatives]
-    return {"composite": comp, "positive": pos, "negative": neg}
+    out = {"composite": comp, "positive": pos, "negative": neg}
+    if far:
+        out["composite_far"] = composite_sequences(sources, negatives, np.random.default_rng(seed + FAR_SEED_OFFSET),
+                                                   episodes_per_scanner, length, n_people, far=FAR_FACTORS)
+    return out
 
 
 def _with_ranges(scan: data.Scan, ranges: np.ndarray) -> data.Scan:

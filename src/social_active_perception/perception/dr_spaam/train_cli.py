@@ -84,6 +84,9 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     ap.add_argument("--composite-targets", default="",
                     help="comma list of negative,sim: real people of the (split's) positive bags pasted into real "
                          "negative_2 scans and/or simulated 768-beam scans (pool 'composite' of --weights)")
+    ap.add_argument("--composite-far", type=float, default=0.0,
+                    help="share (0-1) of the composites' pasted people seen 2-3 times farther, within 8 m "
+                         "(composites.farther: every k-th beam; the positive bags' people stand within 5 m)")
     ap.add_argument("--real-background", action="store_true",
                     help="static background of the stationary real bags as negatives everywhere, and the "
                          "unlabelled bag's background as pool 'background' (data.static_background)")
@@ -110,6 +113,8 @@ def _main(argv: Optional[List[str]] = None) -> None:
             init_state = load_checkpoint(args.init)[0].state_dict()
         except Exception as e:  # not a checkpoint: torch's unpickling errors, a wrong format
             raise ConfigError("--init %s: cannot load: %s" % (args.init, error_line(e))) from e
+    if not 0.0 <= args.composite_far <= 1.0:
+        raise ConfigError("--composite-far must be in [0, 1], got %r" % args.composite_far)
     try:
         weights = {k: float(v) for k, v in (kv.split("=") for kv in args.weights.split(","))}
     except ValueError:
@@ -165,8 +170,10 @@ def _main(argv: Optional[List[str]] = None) -> None:
                 tgts += [q for part in parts for q in real_sets.negative_sequences(part, args.data_root)]
             if "sim" in targets:
                 tgts += training.sim_targets([s for s in sim if len(s.angles) == 768])
-            pools["composite"] = training.CompositePool(sources, tgts, seq_len=args.seq_len, seed=args.seed)
+            pools["composite"] = training.CompositePool(sources, tgts, seq_len=args.seq_len, seed=args.seed,
+                                                        far_share=args.composite_far)
             real_info["composite_targets"] = targets
+            real_info["composite_far"] = args.composite_far
             real_info["composite_target_sequences"] = len(tgts)
     sampler = training.MixedSampler(pools, weights)
     t_data = time.monotonic() - t0

@@ -185,12 +185,15 @@ class CompositePool:
     a training run is reproducible and sees ``length`` different composites. Fully labelled."""
 
     def __init__(self, sources: Sequence[Any], targets: Sequence[Any], seq_len: int = 1, seed: int = 0,
-                 length: int = 100000, max_people: int = 2, name: str = "composite") -> None:
+                 length: int = 100000, max_people: int = 2, name: str = "composite", far_share: float = 0.0) -> None:
         if not sources or not targets:
             raise ValueError("composites need source people and target scans")
+        if not 0.0 <= far_share <= 1.0:
+            raise ValueError("far_share must be in [0, 1], got %r" % far_share)
         self.sources, self.targets = list(sources), [t for t in targets if len(t.scans) >= seq_len]
         self.seq_len, self.seed, self.length, self.max_people, self.name = int(seq_len), int(seed), int(length), \
             int(max_people), name
+        self.far_share = float(far_share)  # share of pasted people seen 2-3 times farther (composites.farther)
 
     def __len__(self) -> int:
         return self.length
@@ -199,7 +202,8 @@ class CompositePool:
         from .composites import composite_sample
 
         rng = np.random.default_rng([self.seed, int(i)])
-        stack, last, people, tag = composite_sample(rng, self.sources, self.targets, self.seq_len, self.max_people)
+        stack, last, people, tag = composite_sample(rng, self.sources, self.targets, self.seq_len, self.max_people,
+                                                    far_share=self.far_share)
         return Sample(stack, last.angles, last.range_min, last.range_max, people, None, "%s:%s" % (self.name, tag))
 
 
