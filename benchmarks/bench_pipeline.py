@@ -210,6 +210,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--pipelines", nargs="+", default=None,
                     help="pipelines to measure (default: the config's default, geometric, default+track)")
     ap.add_argument("--out", default=package_path("docs", "BENCHMARKS.md"))
+    ap.add_argument("--goal-file", default=package_path("docs", "results", "pipeline_speed.json"),
+                    help="goal row for RESULTS.md ## Goals (tools/results_summary.py)")
     ap.add_argument("--no-write", action="store_true", help="print only")
     args = ap.parse_args(argv)
     import torch
@@ -230,7 +232,27 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not args.no_write:
         write_markdown_section(args.out, SECTION, text, BENCHMARKS_HEADER)
         print("wrote %s (section %r)" % (args.out, SECTION))
+        print("wrote %s" % write_goal(rows, default, args.goal_file))
     return 0
+
+
+def goal_row(rows: Sequence[Dict[str, Any]], default: str) -> Dict[str, Any]:
+    """The issue-15 speed goal of ``default`` as a row of the RESULTS goals table (goals_table schema)."""
+    mine = [r for r in rows if r["pipeline"] == default]
+    worst = min(mine, key=lambda r: r["per_s"])
+    return {"issue": 15, "goal": "shipped detector (pipeline %s) >= 30 scans/s on one thread (aim 100/s)" % default,
+            "value": "slowest %s: %.1f scans/s = %.2fx the goal (%s)" % (
+                worst["scans"], worst["per_s"], worst["per_s"] / GOAL_SCANS_PER_S,
+                ", ".join("%s %.0f/s" % (r["scans"], r["per_s"]) for r in mine)),
+            "ci": "- (best of interleaved passes, CPU time)", "split": "sim TIAGo / 768-beam, real training bag",
+            "met": all(r["per_s"] >= GOAL_SCANS_PER_S for r in mine)}
+
+
+def write_goal(rows: Sequence[Dict[str, Any]], default: str, path: str) -> str:
+    from social_active_perception.goals_table import write_goal_file
+
+    return write_goal_file(path, [goal_row(rows, default)], "benchmarks/bench_pipeline.py",
+                           section="docs/BENCHMARKS.md ## Perception pipeline")
 
 
 if __name__ == "__main__":

@@ -18,9 +18,10 @@ defaults:
     nms_radius: 0.5          # m, NMS distance between detections (kind dr_spaam)
     geometric: {}            # kind geometric: perception/geometric.GeometricParams overrides (defaults = the issue's floor)
   fusion:
-    kind: none               # none | gate (keep detections with a LIKELY / UNDEFINED beam near) | veto (drop detections on long groups)
-    radius: 0.3              # m, beams this close to a detection decide (gate, veto)
+    kind: none               # none | gate (keep detections with a LIKELY / UNDEFINED beam near) | veto (drop detections on long groups) | geometric (union with the geometric floor, confidences weighted)
+    radius: 0.3              # m, beams (gate, veto) or geometric detections (geometric) this close to a detection decide
     extent: 1.0              # m, veto: a group longer than this is no person's legs
+    weight: 0.5              # geometric: the floor's share of a fused confidence (perception/fusion.fuse_with_geometric)
   static_scene:
     enabled: false           # confidences * (1 - share of static scene) (perception/static_scene.py; needs the laser pose in a fixed frame); off: a person standing still for min_age s becomes scene too
     resolution: 0.1          # m, grid cell
@@ -36,12 +37,19 @@ defaults:
   tracker:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
-  recommended:                # issue 15's choice (tune sets only): the real-data network, confidences fused with the tracker's
+  recommended:                # issue 15's choice (tune sets only): the real-data network fused with the geometric floor, confidences fused with the tracker's
     detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms (models/README.md)
+    fusion: {kind: geometric, weight: 0.3}  # union with the geometric floor, 0.3 x its confidence (weight chosen on the real tune composites, near and far)
     tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
     map_prior: {enabled: true}  # detections on the map's occupied cells lose confidence (no map / no localisation: off)
     output: fused             # per-scan detections, confidence = mean of the detector's and the track's
-    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
+    conf_thresh: 0.8          # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
+  drow3_fused:                # the recommended pipeline before the geometric fusion (network + tracker + map prior)
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+    tracker: {enabled: true}
+    map_prior: {enabled: true}
+    output: fused
+    conf_thresh: 0.75
   drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")
     detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
   dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4; the simulator-trained checkpoint)

@@ -43,9 +43,11 @@ def main(argv=None) -> int:
     t0 = time.time()
     p = PerceptionPipeline.from_config(args.pipeline)
     print("pipeline %s (threshold in the config %.2f)" % (p.name, p.config.conf_thresh), flush=True)
-    sets = real_sets.tune_sequences()
+    sets = real_sets.tune_sequences(far=True)
     poses = {k: [odometry_poses(s.scans)[0] for s in v] for k, v in sets.items()}
     comp = real_sets.score_sequences(p, sets["composite"], poses["composite"])
+    far = real_sets.score_sequences(p, sets["composite_far"], poses["composite_far"])
+    comp = ev.Scored(comp.dets + far.dets, comp.confs + far.confs, comp.gts + far.gts)  # near and far, pooled
     neg = real_sets.score_sequences(p, sets["negative"], poses["negative"])
     real = tc.f1_rows(comp)
     neg_fp = {t: float(np.mean([np.sum(np.asarray(c) >= t) for c in neg.confs])) for t in tc.THRESHOLDS}
@@ -67,7 +69,8 @@ def main(argv=None) -> int:
         cmd += " --worlds %d" % args.worlds
     body = [TITLE, "",
             "Written by `.venv/bin/python %s` (%.0f s). Pipeline `%s`; every set here is a **tune** set: the real "
-            "tune composites and negatives (positive_6 / positive_7 people pasted into the held-out last 30 %% of "
+            "tune composites, as recorded and seen 2-3 times farther (within 8 m), pooled, and negatives "
+            "(positive_6 / positive_7 people pasted into the held-out last 30 %% of "
             "negative_2; perception/dr_spaam/real_sets.py), %d generated **tune**-range worlds (%s) for the "
             "simulated scans (TIAGo layout, one episode each) and the clutter protocol. Rule "
             "(perception/dr_spaam/threshold_choice.py): the highest mean F1 (real composites, sim) among the "

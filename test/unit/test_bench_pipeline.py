@@ -46,3 +46,18 @@ def test_verdict_and_table_name_the_slowest_scan_set_against_30_per_s():
     lines = bench.table(rows).splitlines()
     assert lines[2] == "| `p` | tiago626 | 626 | 10.00 | 100.0 | 3.33 | yes | 20.00 | 50.0 |"
     assert lines[3] == "| `p` | real768 | 768 | 40.00 | 25.0 | 0.83 | **no** | 80.00 | 12.5 |"
+    row = bench.goal_row(rows, "p")
+    assert row["met"] is False and row["issue"] == 15
+    assert row["value"].startswith("slowest real768: 25.0 scans/s = 0.83x the goal")
+    assert bench.goal_row(rows[:1], "p")["met"] is True
+
+
+def test_goal_file_follows_the_goals_table_schema(tmp_path):
+    from social_active_perception.goals_table import load_goal_files
+
+    bench = _bench()
+    rows = [{"pipeline": "p", "scans": "tiago626", "beams": 626, "cpu_ms": 10.0, "wall_ms": 20.0, "per_s": 100.0,
+             "wall_per_s": 50.0}]
+    bench.write_goal(rows, "p", os.path.join(str(tmp_path), "pipeline_speed.json"))
+    files = load_goal_files(str(tmp_path))
+    assert [f["name"] for f in files] == ["pipeline_speed"] and files[0]["rows"][0]["met"] is True

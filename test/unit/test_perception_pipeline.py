@@ -61,6 +61,7 @@ def test_named_composed_and_modified_pipelines_resolve():
     ("geometric", {"classifier": "best"}, "classifier must be one of"),
     ("geometric", {"fusion": {"kind": "veto", "extent": 0}}, "fusion/extent"),
     ("geometric", {"map_prior": {"weight": 1.5}}, "map_prior/weight"),
+    ("dr_spaam", {"fusion": {"kind": "geometric", "weight": 1.5}}, "fusion/weight"),
     ("geometric", {"colour": "red"}, "unknown key"),
 ])
 def test_bad_configurations_name_the_key(name, overrides, match):
@@ -157,3 +158,31 @@ def test_fused_output_keeps_every_detection_and_averages_with_its_track():
     t = trk.candidates_conf[0]
     np.testing.assert_allclose(res.candidates_conf, [0.5 * (0.9 + t), 0.1])
     np.testing.assert_array_equal(res.candidates_xy, det.xy)
+
+
+def test_fuse_with_geometric_weights_agreement_and_keeps_the_floors_recall():
+    from social_active_perception.perception.fusion import fuse_with_geometric
+
+    net = np.array([[2.0, 0.0], [4.0, 1.0]])
+    geo = np.array([[2.1, 0.05], [6.0, -1.0]])
+    xy, conf = fuse_with_geometric(net, [0.8, 0.6], geo, [0.9, 0.4], radius=0.3, weight=0.3)
+    np.testing.assert_allclose(xy, [[2.0, 0.0], [4.0, 1.0], [6.0, -1.0]])
+    np.testing.assert_allclose(conf, [0.7 * 0.8 + 0.3 * 0.9, 0.7 * 0.6, 0.3 * 0.4])
+    xy, conf = fuse_with_geometric(np.zeros((0, 2)), [], geo, [0.9, 0.4], weight=0.3)
+    np.testing.assert_allclose(conf, [0.27, 0.12])
+    xy, conf = fuse_with_geometric(net, [0.8, 0.6], np.zeros((0, 2)), [], weight=0.3)
+    np.testing.assert_allclose(conf, [0.56, 0.42])
+
+
+def test_geometric_fusion_in_the_pipeline_adds_what_the_network_missed():
+    r = wall_and_circles_ranges(A, 5.0, LEGS)
+    net = Fixed([[3.0, 1.0]], [0.8])  # the network sees something else, not the leg pair at 2 m
+    p = PerceptionPipeline.from_config("dr_spaam", overrides={"fusion": {"kind": "geometric", "weight": 0.5},
+                                                              "conf_thresh": 0.1}, detector=net)
+    assert not p.needs_classifier
+    res = p.process(r, A, 0.05, 25.0, points=False)
+    assert res.people_xy.shape == (2, 2)
+    np.testing.assert_allclose(sorted(res.people_conf), [0.4, 0.45])  # 0.5 x 0.8; 0.5 x the floor's 0.9
+    empty = PerceptionPipeline.from_config("dr_spaam", overrides={"fusion": {"kind": "geometric"}, "conf_thresh": 0.1},
+                                           detector=Fixed(np.zeros((0, 2)), []))
+    assert empty.process(r, A, 0.05, 25.0, points=False).people_xy.shape == (1, 2)

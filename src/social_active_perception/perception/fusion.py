@@ -68,3 +68,30 @@ def veto_long_groups(xy: Any, conf: Any, cs: Any, radius: float = GATE_RADIUS,
     ``max_extent`` (m); a detection without any beam near it is dropped too."""
     valid = np.all(np.isfinite(cs.points), axis=1)
     return gate_detections(xy, conf, cs.points[valid & ~long_group_beams(cs, max_extent)], radius)
+
+
+GEOMETRIC_WEIGHT = 0.5
+"""Pipeline fusion ``geometric``: the geometric floor's share of a fused confidence."""
+
+
+def fuse_with_geometric(xy: Any, conf: Any, geo_xy: Any, geo_conf: Any, radius: float = GATE_RADIUS,
+                        weight: float = GEOMETRIC_WEIGHT) -> Tuple[np.ndarray, np.ndarray]:
+    """Late fusion of two detectors (fusion kind ``geometric``): each network detection (K, 2) gets
+    ``(1 - weight) * conf + weight * g``, ``g`` = the best geometric confidence within ``radius`` m
+    (0 if none); a geometric detection with no network detection within ``radius`` is added with
+    ``weight * g`` (the network saw nothing there). So a person both see ranks above either alone,
+    and the floor's recall is kept at a lower confidence. Scan frame, m."""
+    d = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    c = np.asarray(conf, dtype=np.float64).reshape(-1)
+    g = np.asarray(geo_xy, dtype=np.float64).reshape(-1, 2)
+    gc = np.asarray(geo_conf, dtype=np.float64).reshape(-1)
+    w = float(weight)
+    if g.shape[0] == 0:
+        return d, (1.0 - w) * c
+    if d.shape[0] == 0:
+        return g, w * gc
+    near = (d[:, None, 0] - g[None, :, 0]) ** 2 + (d[:, None, 1] - g[None, :, 1]) ** 2 < radius * radius
+    support = np.where(near, gc[None, :], 0.0).max(axis=1)
+    alone = ~near.any(axis=0)
+    return (np.concatenate([d, g[alone]]),
+            np.concatenate([(1.0 - w) * c + w * support, w * gc[alone]]))

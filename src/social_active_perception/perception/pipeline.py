@@ -44,7 +44,7 @@ import numpy as np
 
 from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.perception import leg_classifier as lc
-from social_active_perception.perception.fusion import gate_on_legs, veto_long_groups
+from social_active_perception.perception.fusion import fuse_with_geometric, gate_on_legs, veto_long_groups
 from social_active_perception.perception.geometric import GeometricParams
 from social_active_perception.perception.geometric import detect_people as geometric_people
 from social_active_perception.perception.window import laser_to_map, ranges_to_points
@@ -52,7 +52,7 @@ from social_active_perception.perception.window import laser_to_map, ranges_to_p
 DEFAULT_CONFIG_PATH = package_path("config", "perception.yaml")
 DETECTOR_KINDS = ("dr_spaam", "geometric", "template", "leg_pairs", "none")
 DETECTOR_INPUTS = ("raw", "likely")
-FUSION_KINDS = ("none", "gate", "veto")
+FUSION_KINDS = ("none", "gate", "veto", "geometric")
 OUTPUTS = ("detections", "tracks", "fused")
 COMPOSED_KINDS = ("hybrid", "gated", "veto", "template")
 """Prefixes of the pipelines built for any leg classifier preset (``<kind>_<preset>``)."""
@@ -203,6 +203,9 @@ class PipelineConfig:
             v = self.fusion.get(key, 1.0)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 bad("fusion/" + key, "must be > 0 m, got %r" % (v,))
+        gw = self.fusion.get("weight", 0.5)
+        if not (isinstance(gw, (int, float)) and 0.0 <= gw <= 1.0):
+            bad("fusion/weight", "must be in [0, 1], got %r" % (gw,))
         for key, lo in (("radius", 0.0), ("weight", 0.0)):
             v = self.map_prior.get(key, 0.15 if key == "radius" else 1.0)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= lo):
@@ -377,7 +380,7 @@ class PerceptionPipeline:
         """Whether the detections depend on the leg classifier (hybrid input, template, fusion)."""
         d = self.config.detector
         return (d.get("input", "raw") == "likely" or self.config.detector_kind in ("template", "leg_pairs")
-                or self.config.fusion.get("kind", "none") != "none")
+                or self.config.fusion.get("kind", "none") not in ("none", "geometric"))
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -445,10 +448,14 @@ class PerceptionPipeline:
             xy, conf, error = self._detect(stage)
         ms["detector"] = 1e3 * (time.perf_counter() - t0)
         t0 = time.perf_counter()
-        if len(xy) and cfg.fusion.get("kind", "none") != "none":
+        fusion_kind = cfg.fusion.get("kind", "none")
+        if fusion_kind != "none" and (len(xy) or fusion_kind == "geometric"):
             radius = float(cfg.fusion.get("radius", 0.3))
-            if cfg.fusion["kind"] == "gate":
+            if fusion_kind == "gate":
                 xy, conf = gate_on_legs(xy, conf, cs, radius=radius)
+            elif fusion_kind == "geometric":
+                gxy, gconf = geometric_people(r, a, range_min, range_max, self.geometric)
+                xy, conf = fuse_with_geometric(xy, conf, gxy, gconf, radius, float(cfg.fusion.get("weight", 0.5)))
             else:
                 xy, conf = veto_long_groups(xy, conf, cs, radius=radius, max_extent=float(cfg.fusion.get("extent", 1.0)))
         pose = None if laser_pose is None else np.asarray(laser_pose, dtype=np.float64).reshape(3)

@@ -235,12 +235,16 @@ def clutter_sequences(episodes: Sequence[Sequence[evaluation.ClutterFrame]], ang
 
 
 def tune_set(sizes: Sizes) -> Tuple[List[real_sets.ScoredSequence], List[RunSequence]]:
-    """The composite part of the real tune protocol (held-out people in held-out negative_2 clutter);
-    laser poses by scan matching (negative_2's scanners drive)."""
+    """The composite part of the real tune protocol (held-out people in held-out negative_2 clutter):
+    the people as recorded and, as many sequences again, seen 2-3 times farther (``composite_far``),
+    pooled as in tools/choose_threshold.py; laser poses by scan matching (negative_2's scanners drive)."""
     from social_active_perception.perception.scan_odometry import odometry_poses
 
-    comp = real_sets.tune_sequences()["composite"]
-    comp = comp[:sizes.tune_sequences] if sizes.tune_sequences else comp
+    sets = real_sets.tune_sequences(far=True)
+    near, far = sets["composite"], sets["composite_far"]
+    if sizes.tune_sequences:
+        near, far = near[:sizes.tune_sequences], far[:sizes.tune_sequences]
+    comp = near + far
     seqs = [RunSequence(q.name, [(s.ranges, s.angles, s.range_min, s.range_max) for s in q.scans],
                         np.array([s.stamp for s in q.scans]), odometry_poses(q.scans)[0]) for q in comp]
     return comp, seqs
@@ -658,8 +662,9 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     lines += ["### Which set every number comes from", "", real_line,
               "- **tune**: the real tune protocol of the training bags, *held out* from training "
               "(perception/dr_spaam/real_sets.py): held-out people (positive_6, positive_7) composited into held-out "
-              "negative_2 clutter (the last 30 % of its scans), scored in +-90 deg: the set the detector choices are "
-              "made on (with the simulator's training worlds).",
+              "negative_2 clutter (the last 30 % of its scans), as recorded (within 5 m) and as many sequences again "
+              "with the people seen 2-3 times farther (within 8 m, `composite_far`), pooled, scored in +-90 deg: the set "
+              "the detector choices are made on (with the generated tune-range worlds).",
               "- **sim**: the shipped worlds held out from training (%s), evaluation seeds (>= %d; training seeds are "
               "smaller), never used to choose anything." % (", ".join(sim_scans.HELD_OUT_WORLDS), sim_scans.EVAL_SEED_BASE),
               "- **thesis**: the chapter-4 scenes of the thesis, evaluation seeds (crowded_people_only and no_people are "
@@ -722,7 +727,8 @@ def section_lines(numbers: Dict[str, Any], command: str, png_rel: Optional[str] 
     tune = numbers.get("tune")
     if tune:
         lines += ["### Real tune protocol, composites (training bags, held out)", "",
-                  "%d composite sequences, %d scans (full protocol with the positive and negative parts: "
+                  "%d composite sequences (half as recorded, half seen 2-3 times farther), %d scans (full protocol "
+                  "with the positive and negative parts: "
                   "`## Detection: real tune protocol`)." % (tune["composite_sequences"], tune["scans"]), ""]
         lines += tune_table(tune) + [""]
     abl = numbers.get("ablation")
