@@ -38,20 +38,20 @@ defaults:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
   recommended:                # issue 15's choice (tune sets only): the real-data network fused with the geometric floor, confidences fused with the tracker's
-    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms (models/README.md)
+    detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms, 5000 + 2000 steps (models/README.md)
     fusion: {kind: geometric, weight: 0.3}  # union with the geometric floor, 0.3 x its confidence (weight chosen on the real tune composites, near and far)
     tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
     map_prior: {enabled: true}  # detections on the map's occupied cells lose confidence (no map / no localisation: off)
     output: fused             # per-scan detections, confidence = mean of the detector's and the track's
-    conf_thresh: 0.8          # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
-  drow3_fused:                # the recommended pipeline before the geometric fusion (network + tracker + map prior)
-    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
+  drow3_fused:                # the recommended pipeline without the geometric fusion (network + tracker + map prior)
+    detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}
     tracker: {enabled: true}
     map_prior: {enabled: true}
     output: fused
     conf_thresh: 0.75
   drow3_real:                 # the same network per scan, no tracker (the ablation's "no temporal evidence")
-    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
+    detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}
   dr_spaam: {}               # "DR-SPAAM only": the network on the raw scan (thesis 4.4; the simulator-trained checkpoint)
   drow3:                     # the same with the DROW3 checkpoint (no memory)
     detector: {checkpoint: models/drow3_w0125_s4.safetensors}
