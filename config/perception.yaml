@@ -44,8 +44,8 @@ pipelines:
     map_prior: {enabled: true}  # detections on the map's occupied cells lose confidence (no map / no localisation: off)
     output: fused             # per-scan detections, confidence = mean of the detector's and the track's
     conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
-  drow3_fused:                # the recommended pipeline without the geometric fusion (network + tracker + map prior)
-    detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}
+  drow3_fused:                # the recommended pipeline before the geometric fusion and the 2000 more steps (network + tracker + map prior): the experiments' choice (config/experiments.yaml)
+    detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
     tracker: {enabled: true}
     map_prior: {enabled: true}
     output: fused
