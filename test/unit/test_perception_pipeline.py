@@ -186,3 +186,15 @@ def test_geometric_fusion_in_the_pipeline_adds_what_the_network_missed():
     empty = PerceptionPipeline.from_config("dr_spaam", overrides={"fusion": {"kind": "geometric"}, "conf_thresh": 0.1},
                                            detector=Fixed(np.zeros((0, 2)), []))
     assert empty.process(r, A, 0.05, 25.0, points=False).people_xy.shape == (1, 2)
+
+
+def test_people_carry_their_track_id_with_a_tracker_and_minus_one_without():
+    det = Fixed([[2.0, 0.0], [3.0, 1.0]], [0.9, 0.95])
+    r = wall_and_circles_ranges(A, 5.0, LEGS)
+    plain = PerceptionPipeline.from_config("dr_spaam", detector=Fixed(det.xy, det.conf))
+    assert plain.process(r, A, 0.05, 25.0).people_track_id.tolist() == [-1, -1]
+    for name in ("dr_spaam+fuse", "dr_spaam+track"):
+        pipe = PerceptionPipeline.from_config(name, detector=Fixed(det.xy, det.conf))
+        ids = [pipe.process(r, A, 0.05, 25.0, stamp=0.1 * k, laser_pose=np.zeros(3)).people_track_id.tolist()
+               for k in range(3)]
+        assert ids[0] == ids[1] == ids[2] and sorted(ids[0]) == [1, 2]  # ids start at 1, stay with their person

@@ -170,3 +170,103 @@ def test_moving_flags_merge_with_their_detections():
 
     with pytest.raises(ValueError):
         w.add_detections((0.0, 0.0, 0.0), [[1.0, 0.0]], [0.9], moving=[True, False])
+
+
+def _walker_scans(speed=1.3, n=15, dt=1.0 / 15, y=0.0):
+    """A walker along +x at ``speed`` m/s seen in ``n`` scans of one window: (xy (n, 2), scan index (n,))."""
+    t = np.arange(n) * dt
+    return np.stack([1.0 + speed * t, np.full(n, y)], axis=1), np.arange(n)
+
+
+def test_radius_merge_splits_a_walker_track_merge_keeps_one_person_at_its_last_detection():
+    xy, scan = _walker_scans()  # 1.3 m/s over 14/15 s: 1.21 m from the first to the last detection
+    conf = np.full(len(xy), 0.8)
+    moving = np.ones(len(xy), dtype=bool)
+    ids = np.full(len(xy), 7)
+    c_r, _, s_r, _ = pw.merge_window(xy, conf, moving, ids, scan, pw.WindowConfig("radius"))
+    assert len(c_r) == 3 and s_r.sum() == 15  # greedy 0.5 m merge from the first scan: three "people" on the path
+    c_l, b_l, s_l, m_l = pw.merge_window(xy, conf, moving, ids, scan, pw.WindowConfig("track", 0.5, "last"))
+    np.testing.assert_allclose(c_l, [xy[-1]])  # where the walker is at the end of the window
+    assert b_l.tolist() == [0.8] and s_l.tolist() == [15] and m_l.tolist() == [True]
+    c_m, _, _, _ = pw.merge_window(xy, conf, moving, ids, scan, pw.WindowConfig("track", 0.5, "mean"))
+    np.testing.assert_allclose(c_m, [xy.mean(axis=0)])  # the mean lies 0.61 m behind the walker
+    assert abs(float(np.hypot(*(c_m[0] - xy[-1]))) - 1.3 * 7 / 15) < 1e-9
+    # without track ids (no tracker) the track merge is the radius merge
+    c_n, _, _, _ = pw.merge_window(xy, conf, moving, None, scan, pw.WindowConfig("track", 0.5, "last"))
+    np.testing.assert_allclose(c_n, c_r)
+
+
+def test_track_merge_keeps_standing_people_as_the_radius_merge_and_absorbs_untracked_detections():
+    rng = np.random.default_rng(3)
+    a = np.array([2.0, 1.0]) + 0.02 * rng.standard_normal((15, 2))  # a standing person, track 1
+    b = np.array([2.3, 1.0]) + 0.02 * rng.standard_normal((15, 2))  # someone 0.3 m beside, track 2
+    loose = np.array([[2.05, 1.1]])  # a detection no track took
+    xy = np.vstack([a, b, loose])
+    conf = np.concatenate([np.full(15, 0.9), np.full(15, 0.8), [0.76]])
+    ids = np.concatenate([np.full(15, 1), np.full(15, 2), [-1]])
+    scan = np.concatenate([np.arange(15), np.arange(15), [3]])
+    flags = np.zeros(len(conf), dtype=bool)
+    c_t, b_t, s_t, _ = pw.merge_window(xy, conf, flags, ids, scan, pw.WindowConfig("track", 0.5, "last"))
+    c_r, b_r, s_r, _ = pw.merge_window(xy, conf, flags, ids, scan, pw.WindowConfig("radius"))
+    assert len(c_t) == len(c_r) == 1 and s_t.tolist() == s_r.tolist() == [31] and b_t.tolist() == [0.9]
+    w = conf.copy()
+    np.testing.assert_allclose(c_r, [(xy * w[:, None]).sum(axis=0) / w.sum()])
+    # the track merge weighs each track's mean by its best confidence: between the two people, nearer the first
+    assert 2.0 < c_t[0, 0] < 2.15
+
+
+def test_walker_is_not_pulled_towards_a_standing_person_it_passes():
+    xy, scan = _walker_scans(y=0.0)
+    still = np.array([[1.9, 0.3]] * 15)  # 0.3 m beside the walker's end point (x = 2.21)
+    conf = np.concatenate([np.full(15, 0.8), np.full(15, 0.9)])
+    ids = np.concatenate([np.full(15, 4), np.full(15, 5)])
+    flags = np.concatenate([np.ones(15, dtype=bool), np.zeros(15, dtype=bool)])
+    c, best, _, moving = pw.merge_window(np.vstack([xy, still]), conf, flags, ids, np.concatenate([scan, scan]),
+                                         pw.WindowConfig("track", 0.5, "last"))
+    # the standing person (more confident) keeps its place; the walker's entry merges into it (0.43 m apart)
+    np.testing.assert_allclose(c[0], [2.2133, 0.0], atol=1e-3)  # anchored on the walker's last detection
+    assert moving.tolist() == [True] and best.tolist() == [0.9]
+
+
+def test_window_with_track_ids_merges_per_track_and_exposes_its_detections():
+    xy, scan = _walker_scans()
+    w = pw.PerceptionWindow(conf_thresh=0.35, merge="track", moving_position="last")
+    for k in range(len(xy)):
+        w.add_points((0.0, 0.0, 0.0))
+        w.add_detections((0.0, 0.0, 0.0), xy[k:k + 1], [0.8], moving=[k >= 3], track_ids=[9])
+    snap = w.snapshot()
+    np.testing.assert_allclose(snap.people, [xy[-1]])
+    assert snap.moving().tolist() == [True] and snap.people_support.tolist() == [15]
+    d_xy, d_conf, d_mv, d_id, d_scan = w.detections()
+    np.testing.assert_allclose(d_xy, xy)
+    assert d_id.tolist() == [9] * 15 and d_scan.tolist() == list(range(15)) and d_mv.sum() == 12
+    radius = pw.PerceptionWindow(conf_thresh=0.35)
+    for k in range(len(xy)):
+        radius.add_detections((0.0, 0.0, 0.0), xy[k:k + 1], [0.8], moving=[True], track_ids=[9])
+    assert len(radius.snapshot().people) == 3  # the thesis merge (default) ignores the ids
+    with pytest.raises(ValueError, match="track ids"):
+        w.add_detections((0.0, 0.0, 0.0), [[1.0, 0.0]], [0.9], track_ids=[1, 2])
+
+
+@pytest.mark.parametrize("bad", [{"merge": "nearest"}, {"moving_position": "first"}, {"merge_radius": 0},
+                                 {"radius": 0.5}])
+def test_window_config_rejects_bad_values(bad):
+    with pytest.raises(ValueError):
+        pw.WindowConfig.from_mapping(bad)
+
+
+def test_a_track_that_spread_is_at_its_last_detection_even_without_the_moving_flag():
+    xy, scan = _walker_scans(speed=0.9)  # the tracker has not flagged it (yet)
+    conf = np.full(len(xy), 0.8)
+    still = np.zeros(len(xy), dtype=bool)
+    ids = np.full(len(xy), 2)
+    cfg = pw.WindowConfig("track", 0.5, "last", moving_spread=0.2)
+    c, _, _, m = pw.merge_window(xy, conf, still, ids, scan, cfg)
+    np.testing.assert_allclose(c, [xy[-1]])
+    assert m.tolist() == [False]  # positioned as moved, not flagged (flag_spread inf)
+    c, _, _, m = pw.merge_window(xy, conf, still, ids, scan, pw.WindowConfig("track", 0.5, "last", 0.2, 0.5))
+    assert m.tolist() == [True]  # 0.84 m spread > flag_spread 0.5: carries the moving flag
+    jitter = np.array([3.0, 1.0]) + np.array([[0.05, 0.0], [-0.05, 0.03], [0.0, -0.05]])  # 0.13 m spread: standing
+    c, _, _, _ = pw.merge_window(jitter, [0.9, 0.8, 0.7], [False] * 3, [5] * 3, [0, 1, 2], cfg)
+    w = np.array([0.9, 0.8, 0.7])
+    np.testing.assert_allclose(c, [(jitter * w[:, None]).sum(axis=0) / w.sum()])

@@ -272,7 +272,8 @@ class PerceptionResult:
     ``detections_conf``: the per-scan detections after fusion / static scene / map prior (before the
     tracker and the threshold); ``tracks``: the tracker's output (None without it); ``people_moving``:
     (P,) bool per published person, the tracker's ``moving`` flag (consistent motion at walking speed)
-    of its track (all False without the tracker); ``error``: why the scan gave nothing (None when it
+    of its track (all False without the tracker); ``people_track_id``: (P,) int, the id of that track
+    (-1: no track, and all -1 without the tracker); ``error``: why the scan gave nothing (None when it
     was fine; an all-inf ``scan_likely`` is not an error).
     """
 
@@ -289,10 +290,13 @@ class PerceptionResult:
     error: Optional[str] = None
     ms: Dict[str, float] = field(default_factory=dict)
     people_moving: Optional[np.ndarray] = None
+    people_track_id: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
         if self.people_moving is None:
             self.people_moving = np.zeros(len(self.people_conf), dtype=bool)
+        if self.people_track_id is None:
+            self.people_track_id = np.full(len(self.people_conf), -1, dtype=np.int64)
 
 
 def _empty_xy() -> np.ndarray:
@@ -466,16 +470,19 @@ class PerceptionPipeline:
         tracks = None
         cand_xy, cand_conf = xy, conf
         moving = np.zeros(len(cand_conf), dtype=bool)
+        track_id = np.full(len(cand_conf), -1, dtype=np.int64)
         if self.tracker is not None:
             tracks = self.tracker.update(float(stamp), np.zeros(3) if pose is None else pose, xy, conf,
                                          scan=(r, a, range_min, range_max))
             if cfg.output == "tracks":
                 cand_xy, cand_conf, moving = self._track_output(tracks)
+                track_id = np.asarray(tracks.ids, dtype=np.int64)[np.asarray(tracks.detected, dtype=bool)]
             else:  # each detection takes the moving flag (and for "fused" the confidence) of its track
                 det = np.asarray(tracks.detected, dtype=bool)
                 idx = np.asarray(tracks.detection_index)[det]
                 ok = (idx >= 0) & (idx < len(moving))
                 moving[idx[ok]] = np.asarray(tracks.moving, dtype=bool)[det][ok]
+                track_id[idx[ok]] = np.asarray(tracks.ids, dtype=np.int64)[det][ok]
                 if cfg.output == "fused":
                     cand_conf = self._fused_confidence(conf, idx[ok], np.asarray(tracks.confidence)[det][ok])
         keep = cand_conf >= cfg.conf_thresh
@@ -484,7 +491,7 @@ class PerceptionPipeline:
             self.ms[k].append(v)
         return PerceptionResult(stage.likely, stage.undefined, xy, conf, cand_xy, cand_conf, cand_xy[keep],
                                 cand_conf[keep], classified=cs, tracks=tracks, error=error, ms=ms,
-                                people_moving=moving[keep])
+                                people_moving=moving[keep], people_track_id=track_id[keep])
 
     def _rescore_static(self, r: np.ndarray, a: np.ndarray, range_min: float, range_max: float, xy: np.ndarray,
                         conf: np.ndarray, pose: np.ndarray, stamp: float) -> np.ndarray:

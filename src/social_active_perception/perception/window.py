@@ -10,7 +10,11 @@ that scan, and :meth:`PerceptionWindow.snapshot` merges them:
   mean), so a leg seen in ten scans is one point and not two hundred beams - the thesis' points
   of Tables 5.5-5.12 are of that granularity;
 * detections: greedy merge by confidence within ``merge_radius`` (the NMS radius of DR-SPAAM);
-  a merged person keeps its best confidence and the number of scans it was seen in;
+  a merged person keeps its best confidence and the number of scans it was seen in. Beyond the
+  thesis (``merge="track"``, :class:`WindowConfig`): with the pipeline tracker's track id per detection,
+  first one entry per track (a walker covers ~1.3 m in a 1 s window, which the radius merge cuts into two
+  or three people), at its latest detection when the track was flagged moving (``moving_position="last"``;
+  the mean lies behind the walker), then the same greedy merge of those entries;
 * footprint (beyond the thesis, when the raw scans were added with :meth:`PerceptionWindow.add_ranges`
   and the laser stood still): each person's outline roundness in the per-beam median scan
   (:mod:`~social_active_perception.perception.footprint`), ``nan`` when unknown; and that median
@@ -21,7 +25,7 @@ Shared by ``policy_node`` (ROS) and the in-process episode runner, so both see t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import Any, List, Mapping, Optional
 
 import numpy as np
 
@@ -80,18 +84,25 @@ def merge_detections(xy: np.ndarray, conf: np.ndarray, radius: float):
     return merge_flagged_detections(xy, conf, np.zeros(len(np.asarray(conf).reshape(-1)), dtype=bool), radius)[:3]
 
 
-def merge_flagged_detections(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, radius: float):
+def merge_flagged_detections(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, radius: float,
+                             counts: Optional[np.ndarray] = None, anchor: Optional[np.ndarray] = None):
     """:func:`merge_detections` that also carries a per-detection flag (e.g. the tracker's "moving"):
-    -> (centres, best conf, support, any flag among the merged (M,) bool)."""
+    -> (centres, best conf, support, any flag among the merged (M,) bool). ``counts`` (K,): the support
+    each input stands for (default 1 each); ``anchor`` (K,) bool: a merged centre is the weighted mean of
+    its anchored members only when it has some (a walker's position is not pulled towards others)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     conf = np.asarray(conf, dtype=float).reshape(-1)
     flags = np.asarray(flags, dtype=bool).reshape(-1)
     if flags.shape != conf.shape:
         raise ValueError("%d flags for %d detections" % (flags.size, conf.size))
+    n_in = np.ones(len(conf), dtype=np.int64) if counts is None else np.asarray(counts, dtype=np.int64).reshape(-1)
+    anc = np.zeros(len(conf), dtype=bool) if anchor is None else np.asarray(anchor, dtype=bool).reshape(-1)
+    if n_in.shape != conf.shape or anc.shape != conf.shape:
+        raise ValueError("counts / anchor need one value per detection")
     if xy.shape[0] == 0:
         return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
     order = np.argsort(-conf, kind="stable")
-    xy, conf, flags = xy[order], conf[order], flags[order]
+    xy, conf, flags, n_in, anc = xy[order], conf[order], flags[order], n_in[order], anc[order]
     taken = np.zeros(len(conf), dtype=bool)
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
     centres: List[np.ndarray] = []
@@ -103,12 +114,111 @@ def merge_flagged_detections(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray
             continue
         members = (~taken) & (d[i] <= radius)
         taken |= members
-        w = np.maximum(conf[members], 1e-9)
-        centres.append((xy[members] * w[:, None]).sum(axis=0) / w.sum())
+        if (members & anc).any():
+            members_xy = members & anc
+        else:
+            members_xy = members
+        w = np.maximum(conf[members_xy], 1e-9)
+        centres.append((xy[members_xy] * w[:, None]).sum(axis=0) / w.sum())
         best.append(float(conf[i]))
-        support.append(int(members.sum()))
+        support.append(int(n_in[members].sum()))
         flagged.append(bool(flags[members].any()))
     return np.asarray(centres), np.asarray(best), np.asarray(support, dtype=np.int64), np.asarray(flagged, dtype=bool)
+
+
+def group_by_track(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, track_ids: np.ndarray, scan: np.ndarray,
+                   moving_last: bool = True, moving_spread: float = float("inf"), flag_spread: float = float("inf")):
+    """One entry per pipeline track id (``track_ids`` >= 0) of a window's detections, the others as they are:
+    -> (xy (M,2), best conf (M,), flag (M,), count (M,), at_last (M,) bool). A track's position is the
+    confidence-weighted mean of its detections or, with ``moving_last``, for a track that moved in the window
+    (flagged moving, or its detections spread over more than ``moving_spread`` m, the diagonal of their
+    bounding box) its detection of the latest scan (``scan`` (K,) index; ``at_last`` True): the walker is
+    there at the end of the window, the mean lies behind it. A track whose detections spread over more than
+    ``flag_spread`` m is flagged moving (besides the tracker's own flag)."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    conf = np.asarray(conf, dtype=float).reshape(-1)
+    flags = np.asarray(flags, dtype=bool).reshape(-1)
+    ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+    scan = np.asarray(scan, dtype=np.int64).reshape(-1)
+    if not (ids.shape == conf.shape == flags.shape == scan.shape):
+        raise ValueError("track ids / scan indices need one value per detection")
+    loose = ids < 0
+    out_xy = [xy[loose]]
+    out_conf, out_flag = [conf[loose]], [flags[loose]]
+    out_n = [np.ones(int(loose.sum()), dtype=np.int64)]
+    out_moving = [np.zeros(int(loose.sum()), dtype=bool)]
+    for tid in np.unique(ids[~loose]):  # loop over the window's tracks (a few), not over beams
+        m = np.flatnonzero(ids == tid)
+        spread = float(np.hypot(*np.ptp(xy[m], axis=0)))
+        moving = bool(flags[m].any()) or spread > flag_spread
+        moved = moving or spread > moving_spread
+        if moved and moving_last:
+            last = m[scan[m] == scan[m].max()]
+            pos = xy[last[np.argmax(conf[last])]]
+        else:
+            w = np.maximum(conf[m], 1e-9)
+            pos = (xy[m] * w[:, None]).sum(axis=0) / w.sum()
+        out_xy.append(pos.reshape(1, 2))
+        out_conf.append(np.array([conf[m].max()]))
+        out_flag.append(np.array([moving]))
+        out_n.append(np.array([len(m)], dtype=np.int64))
+        out_moving.append(np.array([moved and moving_last]))
+    return (np.vstack(out_xy), np.concatenate(out_conf), np.concatenate(out_flag), np.concatenate(out_n),
+            np.concatenate(out_moving))
+
+
+WINDOW_MERGES = ("radius", "track")
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """How a window's detections become its people (config/policy.yaml ``window``).
+
+    ``merge: radius`` (the thesis' DR-SPAAM NMS radius): greedy merge within ``merge_radius``, so a walker,
+    who covers ~1.3 m in a 1 s window, becomes two or three people. ``merge: track``: first one entry per
+    pipeline track id (:func:`group_by_track`; detections without a track id, or a pipeline without a
+    tracker, as they are), then the same greedy merge of those entries; ``moving_position: last`` puts a
+    track that moved in the window (flagged moving by the tracker, or its detections spread over more than
+    ``moving_spread`` m) at its latest detection (``mean``: the mean of the window's detections); a track whose
+    detections spread over more than ``flag_spread`` m carries the moving flag (the tracked rule's walker path)
+    even when the tracker did not flag it (``inf``: the tracker's flag only)."""
+
+    merge: str = "radius"
+    merge_radius: float = 0.5
+    moving_position: str = "mean"
+    moving_spread: float = float("inf")
+    flag_spread: float = float("inf")
+
+    def __post_init__(self) -> None:
+        if self.merge not in WINDOW_MERGES:
+            raise ValueError("window merge must be one of %s, got %r" % (WINDOW_MERGES, self.merge))
+        if self.moving_position not in ("mean", "last"):
+            raise ValueError("window moving_position must be mean or last, got %r" % (self.moving_position,))
+        if not self.merge_radius > 0:
+            raise ValueError("window merge_radius must be > 0")
+        if not (self.moving_spread >= 0 and self.flag_spread >= 0):
+            raise ValueError("window moving_spread and flag_spread must be >= 0")
+
+    @classmethod
+    def from_mapping(cls, values: Optional[Mapping[str, Any]]) -> WindowConfig:
+        d = dict(values or {})
+        numbers = ("merge_radius", "moving_spread", "flag_spread")
+        unknown = sorted(set(d) - {"merge", "moving_position"} - set(numbers))
+        if unknown:
+            raise ValueError("unknown window parameter(s): %s" % ", ".join(unknown))
+        return cls(**{k: (float(v) if k in numbers else str(v)) for k, v in d.items()})
+
+
+def merge_window(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, track_ids: Optional[np.ndarray],
+                 scan: np.ndarray, config: WindowConfig):
+    """A window's detections (``map``) -> (centres, best conf, support, moving flag) under ``config``
+    (:class:`WindowConfig`; ``track_ids`` None: no tracker, always the radius merge)."""
+    if config.merge == "radius" or track_ids is None:
+        return merge_flagged_detections(xy, conf, flags, config.merge_radius)
+    g_xy, g_conf, g_flag, g_n, g_anchor = group_by_track(xy, conf, flags, track_ids, scan,
+                                                         config.moving_position == "last", config.moving_spread,
+                                                         config.flag_spread)
+    return merge_flagged_detections(g_xy, g_conf, g_flag, config.merge_radius, counts=g_n, anchor=g_anchor)
 
 
 @dataclass(frozen=True)
@@ -194,11 +304,14 @@ class PerceptionWindow:
     """Collects classified scans and detections; ``snapshot()`` merges them (see module docstring)."""
 
     def __init__(self, point_resolution: float = 0.15, merge_radius: float = 0.5, conf_thresh: float = 0.35,
-                 min_support: int = 1, footprint: Optional[FootprintConfig] = None) -> None:
+                 min_support: int = 1, footprint: Optional[FootprintConfig] = None, merge: str = "radius",
+                 moving_position: str = "mean", moving_spread: float = float("inf"),
+                 flag_spread: float = float("inf")) -> None:
         if point_resolution < 0 or merge_radius <= 0 or not 0 <= conf_thresh <= 1 or min_support < 1:
             raise ValueError("bad window parameters")
         self.point_resolution = float(point_resolution)
         self.merge_radius = float(merge_radius)
+        self.merge_config = WindowConfig(merge, self.merge_radius, moving_position, moving_spread, flag_spread)
         self.conf_thresh = float(conf_thresh)
         self.min_support = int(min_support)
         self.footprint_config = footprint or FootprintConfig()
@@ -210,7 +323,10 @@ class PerceptionWindow:
         self._det_xy: List[np.ndarray] = []
         self._det_conf: List[np.ndarray] = []
         self._det_moving: List[np.ndarray] = []
+        self._det_track: List[np.ndarray] = []
+        self._det_scan: List[np.ndarray] = []
         self._moving_known = False
+        self._track_known = False
         self._poses: List[np.ndarray] = []
         self._ranges: List[np.ndarray] = []
         self._range_pose: Optional[np.ndarray] = None
@@ -234,9 +350,10 @@ class PerceptionWindow:
             self._undefined.append(laser_to_map(undefined_laser, pose))
 
     def add_detections(self, laser_pose, xy_laser: np.ndarray, confidence: np.ndarray,
-                       moving: Optional[np.ndarray] = None) -> None:
+                       moving: Optional[np.ndarray] = None, track_ids: Optional[np.ndarray] = None) -> None:
         """Add the detector's people (laser frame) of one scan seen from ``laser_pose`` (map);
-        ``moving`` (K,) bool: the perception pipeline's tracker saw them walk (None: unknown)."""
+        ``moving`` (K,) bool: the perception pipeline's tracker saw them walk (None: unknown);
+        ``track_ids`` (K,) int: that tracker's track of each (-1: none; None: no tracker, radius merge)."""
         xy = np.asarray(xy_laser, dtype=float).reshape(-1, 2)
         conf = np.asarray(confidence, dtype=float).reshape(-1)
         if xy.shape[0] != conf.shape[0]:
@@ -244,12 +361,20 @@ class PerceptionWindow:
         mv = np.zeros(len(conf), dtype=bool) if moving is None else np.asarray(moving, dtype=bool).reshape(-1)
         if mv.shape != conf.shape:
             raise ValueError("%d moving flags for %d detections" % (mv.size, conf.size))
+        tid = np.full(len(conf), -1, dtype=np.int64) if track_ids is None else \
+            np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        if tid.shape != conf.shape:
+            raise ValueError("%d track ids for %d detections" % (tid.size, conf.size))
         if moving is not None:
             self._moving_known = True
+        if track_ids is not None:
+            self._track_known = True
         ok = np.all(np.isfinite(xy), axis=1) & np.isfinite(conf)
         self._det_xy.append(laser_to_map(xy[ok], laser_pose))
         self._det_conf.append(conf[ok])
         self._det_moving.append(mv[ok])
+        self._det_track.append(tid[ok])
+        self._det_scan.append(np.full(int(ok.sum()), len(self._det_scan), dtype=np.int64))
 
     def add_ranges(self, laser_pose, ranges: np.ndarray, angles: np.ndarray) -> None:
         """Add one raw scan (ranges (N,), beam angles (N,), laser frame) seen from ``laser_pose`` (map),
@@ -286,15 +411,25 @@ class PerceptionWindow:
         laser = map_to_laser(people_map, self._range_pose)
         return footprint_fit(median[0], self._range_angles, laser, self.footprint_config, median[1])
 
+    def detections(self):
+        """Every detection added so far (``map``): (xy (K, 2), conf (K,), moving (K,), track id (K,) (-1: none),
+        index of its :meth:`add_detections` call (K,))."""
+        def cat(parts: List[np.ndarray], dtype) -> np.ndarray:
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
+
+        xy = np.vstack(self._det_xy) if self._det_xy else np.zeros((0, 2))
+        return (xy, cat(self._det_conf, float), cat(self._det_moving, bool), cat(self._det_track, np.int64),
+                cat(self._det_scan, np.int64))
+
     def snapshot(self) -> Snapshot:
         def cat(parts: List[np.ndarray], width: int) -> np.ndarray:
             return np.vstack(parts) if parts else np.zeros((0, width))
 
         likely = voxel_downsample(cat(self._likely, 2), self.point_resolution)
         undefined = voxel_downsample(cat(self._undefined, 2), self.point_resolution)
-        conf = np.concatenate(self._det_conf) if self._det_conf else np.zeros(0)
-        mv = np.concatenate(self._det_moving) if self._det_moving else np.zeros(0, dtype=bool)
-        centres, best, support, moving = merge_flagged_detections(cat(self._det_xy, 2), conf, mv, self.merge_radius)
+        xy, conf, mv, tid, scan = self.detections()
+        centres, best, support, moving = merge_window(xy, conf, mv, tid if self._track_known else None, scan,
+                                                      self.merge_config)
         keep = (best >= self.conf_thresh) & (support >= self.min_support)
         median = self._median_scan()
         fit = self._footprint(centres[keep], median)
