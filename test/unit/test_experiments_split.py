@@ -223,10 +223,11 @@ def test_rescore_confirms_a_recorded_walker_only_with_the_walker_path():
     run = dict(_rec("gen_corridor_10000", "DANGER", "deterministic", 0, 1, 0), walking_ids=[7],
                snapshots=[snap(k, True) for k in range(3)])
     still = dict(run, world="gen_corridor_10001", walking_ids=[], snapshots=[snap(k, False) for k in range(3)])
-    res = gen_report.rescore([run, still], load_confirmation_config(overrides={"rule": "tracked"}).to_dict())
-    off, two = res["without the walker path (min_moving_windows 0)"], res["min_moving_windows 2"]
+    rule = load_confirmation_config(overrides={"rule": "tracked", "min_moving_windows": 2}).to_dict()
+    res = gen_report.rescore([run, still], rule)
+    off, two = res["without the walker path (min_moving_windows 0)"], res["as run"]
     assert off["corridor"]["walkers_confirmed"] == 0 and off["all"]["fraction_confirmed"]["mean"] == 0.0
     assert two["corridor"]["walkers"] == 1 and two["corridor"]["walkers_confirmed"] == 1
     assert two["all"]["fraction_confirmed"]["mean"] == 0.5  # the walker, not the unflagged detections
     assert two["all"]["false_people"]["mean"] == 0.0
-    assert "| min_moving_windows 2 | corridor | 2 | 1 of 1 |" in "\n".join(gen_report.rescore_markdown(res, "tune"))
+    assert "| as run | corridor | 2 | 1 | 1 of 1 |" in "\n".join(gen_report.rescore_markdown(res, "tune"))

@@ -33,9 +33,14 @@ from social_active_perception.navigation.follower import (
     median_ranges,
 )
 from social_active_perception.navigation.planner import GlobalPlanner, PlannerConfig
-from social_active_perception.perception.footprint import footprint_json
+from social_active_perception.perception.footprint import footprint_json, footprints_from_json
 from social_active_perception.perception.pipeline import PerceptionPipeline
-from social_active_perception.perception.window import PerceptionWindow, Snapshot, ranges_to_points
+from social_active_perception.perception.window import (
+    PerceptionWindow,
+    Snapshot,
+    WindowConfig,
+    ranges_to_points,
+)
 from social_active_perception.policy.confirmation import RULES, THESIS, ConfirmationConfig, PersonTracker
 from social_active_perception.sim.simulator import SimConfig, Simulator, sim_config_from_dict
 
@@ -283,6 +288,53 @@ def snapshot_record(action_index: int, sim_time: float, robot_pose, snap: Snapsh
             "truth": r3(truth_xy), "truth_ids": [int(v) for v in truth_ids]}
 
 
+def detections_record(window: PerceptionWindow) -> Dict[str, Any]:
+    """JSON-ready per-scan detections of a window (``map``; before the merge and the threshold):
+    ``xy``, ``conf``, ``moving``, ``track`` (pipeline track id, -1: none) and ``scan`` (index in the window),
+    so that :func:`rewindow` can merge them again under another :class:`WindowConfig` offline."""
+    xy, conf, moving, track, scan = window.detections()
+    return {"xy": np.round(xy, 3).tolist(), "conf": np.round(conf, 3).tolist(), "moving": moving.astype(int).tolist(),
+            "track": track.tolist(), "scan": scan.tolist()}
+
+
+def rewindow(rec: Dict[str, Any], config: WindowConfig, conf_thresh: float, min_support: int = 1,
+             match: float = 0.3) -> Dict[str, Any]:
+    """A :func:`snapshot_record` with its people merged again from its recorded ``detections`` under ``config``
+    (:func:`~social_active_perception.perception.window.merge_window`, then ``conf_thresh`` / ``min_support``).
+    The outline of a new person (``footprint``, ``outline_radius``) is that of the recorded person within
+    ``match`` m (nan when none): the median scan is kept, its agreement is not. A record without
+    ``detections`` comes back unchanged."""
+    from social_active_perception.perception.window import merge_window
+
+    det = rec.get("detections")
+    if det is None:
+        return rec
+    xy = np.asarray(det["xy"], dtype=float).reshape(-1, 2)
+    tracks = np.asarray(det["track"], dtype=np.int64)
+    centres, best, support, moving = merge_window(xy, np.asarray(det["conf"], dtype=float),
+                                                  np.asarray(det["moving"], dtype=bool),
+                                                  tracks if rec.get("moving") is not None else None,
+                                                  np.asarray(det["scan"], dtype=np.int64), config)
+    keep = (best >= conf_thresh) & (support >= min_support)
+    centres, best, support, moving = centres[keep], best[keep], support[keep], moving[keep]
+    old = np.asarray(rec["people"], dtype=float).reshape(-1, 2)
+    fp = np.full(len(centres), np.nan)
+    rad = np.full(len(centres), np.nan)
+    if len(old) and len(centres):
+        d = np.hypot(centres[:, None, 0] - old[None, :, 0], centres[:, None, 1] - old[None, :, 1])
+        j = np.argmin(d, axis=1)
+        near = d[np.arange(len(centres)), j] <= match
+        old_fp = footprints_from_json(rec.get("footprint"), len(old))
+        old_rad = footprints_from_json(rec.get("outline_radius"), len(old))
+        fp[near], rad[near] = old_fp[j[near]], old_rad[j[near]]
+    out = dict(rec)
+    out.update(people=np.round(centres, 3).tolist(), conf=np.round(best, 3).tolist(),
+               support=[int(v) for v in support], footprint=[footprint_json(v) for v in fp],
+               outline_radius=[footprint_json(v) for v in rad],
+               moving=None if rec.get("moving") is None else [bool(v) for v in moving])
+    return out
+
+
 # ---------------------------------------------------------------------------- run
 @dataclass
 class EpisodeConfig:
@@ -306,6 +358,9 @@ class EpisodeConfig:
     stop_rule: str = "any"  # whose "all found" ends the run: "any" (thesis Eq 6.2) | "tracked"
     # config/sim.yaml overrides (nested mapping, e.g. {"simulation": {"robot_social_force": "power_law"}}); None: as is
     sim: Optional[Dict[str, Any]] = None
+    # how a window's detections become its people (perception/window.WindowConfig; config/policy.yaml `window`);
+    # None: the thesis' radius merge within 0.5 m
+    window: Optional[WindowConfig] = None
 
     def __post_init__(self) -> None:
         if self.stop_rule not in RULES:
@@ -422,8 +477,9 @@ def perceive(sim: Simulator, pipeline: PerceptionPipeline, window: PerceptionWin
                                laser_pose=pose, map_pose=pose)
         window.add_ranges(pose, ranges, angles)
         window.add_points(pose, res.likely, res.undefined)
-        window.add_detections(pose, res.people_xy, res.people_conf,
-                              res.people_moving if pipeline.tracker is not None else None)
+        tracked = pipeline.tracker is not None
+        window.add_detections(pose, res.people_xy, res.people_conf, res.people_moving if tracked else None,
+                              res.people_track_id if tracked else None)
 
 
 def sim_config_with(overrides: Optional[Dict[str, Any]]) -> Optional[SimConfig]:
@@ -449,7 +505,10 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
     policy.set_map(grid)
     pipeline.reset()
     pipeline.set_map(grid)
-    window = PerceptionWindow(cfg.point_resolution, 0.5, cfg.conf_thresh, cfg.min_support)
+    wcfg = cfg.window or WindowConfig()
+    window = PerceptionWindow(cfg.point_resolution, wcfg.merge_radius, cfg.conf_thresh, cfg.min_support,
+                              merge=wcfg.merge, moving_position=wcfg.moving_position,
+                              moving_spread=wcfg.moving_spread, flag_spread=wcfg.flag_spread)
     truth0 = sim.people()
     n_true = len(truth0)
     walking = [int(i) for i, k in zip(truth0.ids, truth0.kinds) if k == "walking"]
@@ -472,7 +531,7 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
         thesis.add(rec)
         tracked.add(rec)
         if record_snapshots:
-            snapshots.append(rec)
+            snapshots.append(dict(rec, detections=detections_record(window)))
         reward_info = policy.observe(snap, last_succeeded) if actions else {}
         cum_reward = float(reward_info.get("cumulative_reward", cum_reward))
         record = {"action_index": actions, "sim_time": round(sim.time, 3), "robot": robot.round(3).tolist(),

@@ -49,12 +49,13 @@ import os
 import shlex
 import sys
 import time
+from dataclasses import asdict
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from social_active_perception import goals_table
-from social_active_perception.evaluation import backends, gen_report, metrics
+from social_active_perception.evaluation import attribution, backends, gen_report, metrics
 from social_active_perception.evaluation.episode import EpisodeConfig, run_episode
 from social_active_perception.evaluation.factory import BASELINES, LEARNED_POLICIES, make_pipeline, preset_of
 from social_active_perception.io_utils import (
@@ -65,8 +66,14 @@ from social_active_perception.io_utils import (
 )
 from social_active_perception.learning.adapters import make_goal_policy as make_policy
 from social_active_perception.perception import leg_classifier as lc
-from social_active_perception.policy.confirmation import ConfirmationConfig, load_confirmation_config
+from social_active_perception.perception.window import WindowConfig
+from social_active_perception.policy.confirmation import (
+    ConfirmationConfig,
+    load_confirmation_config,
+    load_window_config,
+)
 from social_active_perception.sim import worldgen
+from social_active_perception.sim.world import load_world
 
 LAB_WORLDS = ("lab_only_obstacles", "lab_group_vs_single", "lab_queue", "lab_occlusion_target",
               "lab_occlusion_object", "lab_double_occlusion")
@@ -134,6 +141,7 @@ def _run_one(job: Tuple[str, str, str, str, int, Dict[str, Any]]) -> Dict[str, A
     cfg.min_support = int(opts.get("min_support", 1))
     cfg.conf_thresh = float(opts.get("conf_thresh", 0.35))
     cfg.sim = opts.get("sim") or None
+    cfg.window = WindowConfig.from_mapping(opts.get("window")) if opts.get("window") else None
     result = run_episode(cfg, make_pipeline(opts), make_policy(policy, scenario, seed, opts), record_steps=False,
                          record_snapshots=bool(opts.get("record_snapshots")))
     d = result.to_dict()
@@ -574,7 +582,27 @@ def footprint_description(c: Dict[str, Any]) -> str:
         text += (" (The veto's thresholds, the leg radius band, the pair radius, the occlusion margin and the margin "
                  "were chosen on scratch lab runs of seeds 0-5 and 10-15; `--first-seed 20` checks them on fresh seeds, `--confirm min_footprint_share=0 "
                  "fov_margin=0` switches the veto and the margin off, `--confirm max_leg_radius=0` the leg band.)")
+    else:
+        text += (" No footprint veto (config/policy.yaml min_footprint_share 0, chosen on the tune range: with this "
+                 "detector it rejected real people and no false one; `--confirm min_footprint_share=0.34` switches the "
+                 "earlier veto on).")
     return text
+
+
+def window_description(w: Optional[Dict[str, Any]]) -> str:
+    """How the campaign's windows merged their detections (config/policy.yaml ``window``), as a sentence."""
+    if not w:
+        return ""
+    if w.get("merge") != "track":
+        return (" Window people: detections merged greedily within %.2f m (the thesis' radius merge)."
+                % w["merge_radius"])
+    pos = ("at its latest detection when it moved in the window (tracker's moving flag, or its detections spread "
+           "over > %.2f m)" % w["moving_spread"]) if w.get("moving_position") == "last" else "at its mean"
+    flag = ("" if not np.isfinite(float(w.get("flag_spread", np.inf))) else
+            "; a track spread over > %.2f m is flagged moving" % float(w["flag_spread"]))
+    return (" Window people (config/policy.yaml `window`): one entry per pipeline track id, %s%s, then merged "
+            "greedily within %.2f m (`--window merge=radius`: the thesis' radius merge)." % (pos, flag,
+                                                                                               w["merge_radius"]))
 
 
 def navigation_description() -> str:
@@ -610,7 +638,7 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
              % (command, time.strftime("%Y-%m-%d"), detection_description(opts),
                 opts["classifier"], opts["policy_preset"], opts["conf_thresh"], c["gate"], c["min_snapshots"],
                 c["min_baseline"], c["min_median_confidence"], 100 * c["min_hit_ratio"]) + footprint_description(c)
-             + navigation_description(),
+             + window_description(opts.get("window")) + navigation_description(),
              ""]
     checks = goal_checks(summary)
     if checks:
@@ -630,6 +658,8 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
         lines += gen_report.gen_markdown(summary["gen"], lambda p: preset_of(p, opts))
         lines += gen_report.presets_table(summary["gen"], lambda p: preset_of(p, opts), PRESET_NOTES)
         lines += gen_report.rescore_markdown(summary.get("gen_rescore") or {}, gen_report.split_label(summary["gen"]))
+        lines += attribution.attribution_markdown(summary.get("gen_attribution") or {},
+                                                  gen_report.split_label(summary["gen"]))
     for rule, suite in LAB_SUITES.items():
         lab = {k: v for k, v in confs.items() if k.startswith(suite + "/")}
         if not lab:
@@ -885,6 +915,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                          "lab_tracked (stop when all confirmed)")
     ap.add_argument("--confirm", nargs="*", default=[], metavar="KEY=VALUE",
                     help="override config/policy.yaml confirmation keys of the tracked rule, e.g. min_snapshots=3")
+    ap.add_argument("--window", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override config/policy.yaml window keys (how a window's detections become people), "
+                         "e.g. merge=radius")
     ap.add_argument("--jobs", type=int, default=None,
                     help="runs at once: processes of --backend pool (default 1 = in this process), CPUs of the local "
                          "Ray of --backend ray (default all cores; ignored with --address)")
@@ -953,7 +986,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         confirmation = load_confirmation_config(overrides=dict(overrides, rule="tracked"))
     except ValueError as e:
         ap.error("--confirm: %s" % e)
-    opts = {"confirmation": confirmation.to_dict(), "detection": args.detection, "checkpoint": args.checkpoint,
+    try:
+        window = load_window_config(overrides=dict(kv.split("=", 1) for kv in args.window))
+    except (ValueError, TypeError) as e:
+        ap.error("--window: %s" % e)
+    opts = {"confirmation": confirmation.to_dict(), "window": asdict(window), "detection": args.detection, "checkpoint": args.checkpoint,
             "hybrid": not args.raw,
             "classifier": args.classifier, "policy_preset": args.policy_preset,
             "compare_presets": list(args.compare_presets),
@@ -985,7 +1022,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                                                                  opts["compare_classifiers"])
     summary["options"] = opts
     if args.record_snapshots and summary.get("gen"):  # the walker path re-scored offline (issue 17 item 5)
-        summary["gen_rescore"] = gen_report.rescore(records, opts["confirmation"])
+        summary["gen_rescore"] = gen_report.rescore(records, opts["confirmation"], window=opts["window"],
+                                                    conf_thresh=opts["conf_thresh"])
+        summary["gen_attribution"] = attribution.attribute_records(records, opts["confirmation"],
+                                                                   load_world=load_world)
     atomic_write_json(os.path.join(out, "summary.json"), summary)
     images = plot(summary, records, out)
     command = "run_experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))

@@ -380,43 +380,58 @@ def _policy_rank(policy: str, default_policy: str) -> Tuple[int, str]:
     return (2, "%d" % BASELINES.index(policy) if policy in BASELINES else policy)
 
 
-WALKER_VARIANTS: Tuple[Tuple[str, Dict[str, Any]], ...] = (
-    ("without the walker path (min_moving_windows 0)", {"min_moving_windows": 0}),
-    ("min_moving_windows 1", {"min_moving_windows": 1}),
-    ("min_moving_windows 2", {"min_moving_windows": 2}),
-    ("min_moving_windows 3", {"min_moving_windows": 3}),
+RescoreVariant = Tuple[str, Dict[str, Any], Optional[Dict[str, Any]]]
+
+RESCORE_VARIANTS: Tuple[RescoreVariant, ...] = (
+    ("as run", {}, None),
+    ("thesis window merge (radius 0.5 m)", {}, {"merge": "radius"}),
+    ("track merge, mean position", {}, {"moving_position": "mean"}),
+    ("track merge, a spread track flagged moving (flag_spread 0.5 m)", {}, {"flag_spread": 0.5}),
+    ("footprint veto on (min_footprint_share 0.34)", {"min_footprint_share": 0.34}, None),
+    ("without the walker path (min_moving_windows 0)", {"min_moving_windows": 0}, None),
+    ("min_moving_windows 1", {"min_moving_windows": 1}, None),
 )
-"""The confirmation variants :func:`rescore` replays recorded snapshots under (issue 17 item 5)."""
+"""The variants :func:`rescore` replays recorded snapshots under: (name, confirmation overrides, window overrides
+(None: the windows as recorded; a mapping: merged again, evaluation/episode.rewindow))."""
 
 
 def rescore(records: List[Dict[str, Any]], confirmation: Dict[str, Any],
-            variants: Sequence[Tuple[str, Dict[str, Any]]] = WALKER_VARIANTS) -> Dict[str, Any]:
+            variants: Sequence[RescoreVariant] = RESCORE_VARIANTS, window: Optional[Dict[str, Any]] = None,
+            conf_thresh: float = 0.35) -> Dict[str, Any]:
     """Offline re-scoring of the generated runs that kept their snapshots (``--record-snapshots``) under
     ``confirmation`` (the campaign's rule, a ConfirmationConfig dict) with each variant's overrides:
     ``{variant: {family: {"runs", "walkers", "walkers_confirmed", "fraction_confirmed", "false_people"}}}``
-    (family ``all`` too). The runs' actions stay those of the campaign's rule (the policy's own tracker
-    and the stop rule used it), so only the scoring changes."""
-    from social_active_perception.evaluation.episode import score_snapshots
+    (family ``all`` too). A variant with window overrides merges each window's recorded detections again
+    (``window``: the campaign's WindowConfig dict, ``conf_thresh`` its detection threshold). The runs' actions
+    stay those of the campaign's rule (the policy's own tracker and the stop rule used it), so only the
+    scoring changes."""
+    from social_active_perception.evaluation.episode import rewindow, score_snapshots
+    from social_active_perception.perception.window import WindowConfig
     from social_active_perception.policy.confirmation import ConfirmationConfig
 
     rs = [r for r in records if r.get("suite") == "gen" and r.get("snapshots") and r["scenario"] in SCENARIOS]
     out: Dict[str, Any] = {}
-    for name, over in variants:
+    for name, over, win in variants:
         cfg = ConfirmationConfig(**dict(confirmation, **over))
+        wcfg = None if win is None else WindowConfig.from_mapping(dict(window or {}, **win))
         acc: Dict[str, Dict[str, List[float]]] = {}
         for r in rs:
-            s = score_snapshots(r["snapshots"], cfg)
+            snaps = r["snapshots"] if wcfg is None else [rewindow(s, wcfg, conf_thresh) for s in r["snapshots"]]
+            s = score_snapshots(snaps, cfg)
             walk = set(r.get("walking_ids") or [])
             n = int(r["n_true_people"])
             for fam in (r["family"], ALL):
-                a = acc.setdefault(fam, {"walkers": [], "walkers_confirmed": [], "fraction": [], "fp": []})
+                a = acc.setdefault(fam, {"walkers": [], "walkers_confirmed": [], "fraction": [], "fp": [],
+                                         "everyone": []})
                 a["walkers"].append(len(walk))
                 a["walkers_confirmed"].append(len(walk & set(s.found)))
                 if n:
                     a["fraction"].append(len(set(s.found)) / float(n))
+                    a["everyone"].append(float(len(set(s.found)) == n))
                 a["fp"].append(s.false_people)
         out[name] = {fam: {"runs": len(a["fp"]), "walkers": int(sum(a["walkers"])),
                            "walkers_confirmed": int(sum(a["walkers_confirmed"])),
+                           "everyone": int(sum(a["everyone"])),
                            "fraction_confirmed": metrics.mean_interval(a["fraction"]),
                            "false_people": metrics.mean_interval(a["fp"])}
                      for fam, a in acc.items()}
@@ -427,18 +442,19 @@ def rescore_markdown(res: Dict[str, Any], label: str) -> List[str]:
     """Markdown table of :func:`rescore` (one row per variant and family)."""
     if not res:
         return []
-    lines = ["### Walkers: the tracked rule with and without the walker path (%s)" % label, "",
+    lines = ["### Variants of the tracked rule and of the window merge, re-scored offline (%s)" % label, "",
              "The campaign's runs re-scored offline from their recorded perception windows (`--record-snapshots`, "
-             "evaluation/episode.score_snapshots) under each variant of the confirmation rule; the robot's actions "
-             "are those of the campaign's rule. *walkers confirmed*: ground-truth walking people matched by a "
-             "confirmed track in some window.", "",
-             "| variant | family | runs | walkers confirmed | fraction confirmed | false people / run |",
-             "|---|---|---:|---|---|---|"]
+             "evaluation/episode.score_snapshots; a window variant merges each window's recorded detections again, "
+             "evaluation/episode.rewindow) under each variant; the robot's actions are those of the campaign's "
+             "rule. *walkers confirmed*: ground-truth walking people matched by a confirmed detection in some window.",
+             "", "| variant | family | runs | everyone confirmed | walkers confirmed | fraction confirmed | "
+             "false people / run |", "|---|---|---:|---:|---|---|---|"]
     for name, per in res.items():
         for fam in sorted(per, key=lambda f: (f == ALL, f)):
             s = per[fam]
-            lines.append("| %s | %s | %d | %s | %s | %s |" % (
+            lines.append("| %s | %s | %d | %s | %s | %s | %s |" % (
                 name, "**%s**" % fam if fam == ALL else fam, s["runs"],
+                "%d" % s["everyone"] if "everyone" in s else "-",
                 "%d of %d" % (s["walkers_confirmed"], s["walkers"]) if s["walkers"] else "-",
                 fmt_ci(s["fraction_confirmed"], 3), fmt_ci(s["false_people"])))
     lines.append("")
