@@ -139,9 +139,9 @@ confirmation:
   laser_x: 0.202              # m, laser ahead of base_footprint
   position: mean              # a track's position: mean of its detections | last (walking people)
   # Beyond the thesis: cones, bins and box corners that the detector keeps (policy/confirmation.py,
-  # perception/footprint.py). 0 / 0 switch the footprint veto off; fov_margin 0 switches that check off.
+  # perception/footprint.py). 0 / 0 switch the footprint veto off (the default); fov_margin 0 switches that check off.
   fov_margin: 0.25            # rad, the confirming detection lies this far inside the field of view's edge
-  min_footprint_share: 0.34   # share of the track's measured outlines that must look like two legs
+  min_footprint_share: 0.0    # share of the track's measured outlines that must look like two legs (0: veto off; 0.34 = the veto chosen on scratch lab runs for the earlier detector: with the recommended pipeline it rejected real people on the tune range and no false one there or in the open lab worlds, docs/RESULTS.md "Experiments: tune range")
   min_footprint_rms: 0.03     # m, two legs: circle-fit RMS of the outline in the median scan >= this ...
   max_footprint_rms: 0.045    # m, ... and <= this (box corners are above)
   min_pair_radius: 0.09       # m, ... over a fitted circle at least this big (two legs span ~0.3 m; 0: not checked)
@@ -159,3 +159,15 @@ confirmation:
   # "Experiments: tune range", walkers table: 1 confirms more corridor walkers but adds false people there).
   min_moving_windows: 2
   moving_speed: 1.5           # m/s, a moving detection joins a track moving when last seen within gate + this x dt
+
+# How a perception window's detections become its people (perception/window.py WindowConfig; read by
+# run_experiments for the in-process runs; policy_node merges by radius: DetectedPeople carries no track ids).
+# Beyond the thesis; chosen on the generated tune range (docs/RESULTS.md "Experiments: tune range", variants and
+# attribution tables): the radius merge cuts a walker (~1.3 m per 1 s window) into two or three people, and the
+# mean of a walker's detections lies behind it - most false people of the tracked rule were these.
+window:
+  merge: track                # radius = thesis (greedy within merge_radius, DR-SPAAM's NMS radius) | track: one entry per pipeline track id first, then that merge (without a tracker: radius)
+  merge_radius: 0.5           # m
+  moving_position: last       # a track that moved in the window: mean of its detections | last (its latest detection)
+  moving_spread: 0.2          # m, a track whose detections spread over more than this moved (besides the tracker's moving flag)
+  flag_spread: .inf           # m, such a track also carries the moving flag (walker path) beyond this spread (.inf: the tracker's flag only; 0.3-0.5 measured: more walkers, more false people)

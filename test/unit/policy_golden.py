@@ -193,30 +193,34 @@ def build_policy(case: Dict[str, Any], policy_config: Optional[Dict[str, Any]] =
     return DeterministicPolicy(case["scenario"], cfg, confirmation=conf)
 
 
-def episode_config(case: Dict[str, Any]):
+def episode_config(case: Dict[str, Any], confirmation: Optional[Dict[str, Any]] = None):
     from social_active_perception.evaluation.episode import EpisodeConfig
-    from social_active_perception.policy.confirmation import load_confirmation_config
+    from social_active_perception.policy.confirmation import ConfirmationConfig, load_confirmation_config
 
-    conf = load_confirmation_config(overrides={"rule": "tracked"})
+    conf = (load_confirmation_config(overrides={"rule": "tracked"}) if confirmation is None
+            else ConfirmationConfig(**confirmation))
     lab = case["stop_rule"] is not None
     return EpisodeConfig(world=case["world"], scenario=case["scenario"], seed=case["seed"],
                          max_actions=case["max_actions"], max_time=case["max_time"], stop_when_all_found=lab,
                          confirmation=conf, stop_rule=case["stop_rule"] or "any")
 
 
-def run_case(case: Dict[str, Any], keep_inputs: bool = False) -> Dict[str, Any]:
+def run_case(case: Dict[str, Any], keep_inputs: bool = False, confirmation: Optional[Dict[str, Any]] = None
+             ) -> Dict[str, Any]:
     """Run ``case`` end to end with a recording policy -> the golden record of it (with the policy's
-    inputs when ``keep_inputs``, else only their SHA-256)."""
+    inputs when ``keep_inputs``, else only their SHA-256). ``confirmation``: the tracked rule's config dict
+    (None: config/policy.yaml, when recording; a golden's own when re-running it, so that a later change of
+    the shipped rule's defaults does not count as a change of the policy code)."""
     from social_active_perception.evaluation.episode import (
         DeterministicAdapter,
         PerceptionPipeline,
         run_episode,
     )
 
-    policy = build_policy(case)
+    policy = build_policy(case, confirmation=confirmation)
     rec = RecordingPolicy(policy)
     adapter = DeterministicAdapter(rec, name="deterministic@" + case["preset"])
-    result = run_episode(episode_config(case), PerceptionPipeline.from_config("leg_pairs", overrides={"classifier": "adaptive"}), adapter,
+    result = run_episode(episode_config(case, confirmation), PerceptionPipeline.from_config("leg_pairs", overrides={"classifier": "adaptive"}), adapter,
                          record_steps=True)
     out = {k: v for k, v in result.to_dict().items() if k not in VOLATILE}
     calls = json.loads(canonical(rec.calls))
@@ -284,12 +288,22 @@ def replay_case(record: Dict[str, Any]) -> List[str]:
     return problems
 
 
-def run_campaign(extra_args: List[str], out_dir: str) -> List[Dict[str, Any]]:
-    """``run_experiments CAMPAIGN_ARGS + extra_args --out out_dir`` -> its results.jsonl records (no wall_time)."""
+def confirm_args(confirmation: Optional[Dict[str, Any]]) -> List[str]:
+    """``--confirm KEY=VALUE ...`` that make ``run_experiments`` use the tracked rule ``confirmation`` (a config
+    dict; None / empty: no arguments, config/policy.yaml as it is)."""
+    if not confirmation:
+        return []
+    return ["--confirm"] + ["%s=%s" % (k, v) for k, v in sorted(confirmation.items()) if k != "rule"]
+
+
+def run_campaign(extra_args: List[str], out_dir: str, confirmation: Optional[Dict[str, Any]] = None
+                 ) -> List[Dict[str, Any]]:
+    """``run_experiments CAMPAIGN_ARGS + extra_args --out out_dir`` -> its results.jsonl records (no wall_time);
+    ``confirmation``: the tracked rule to run it with (:func:`confirm_args`)."""
     from social_active_perception.evaluation import experiments
     from social_active_perception.io_utils import read_jsonl
 
-    rc = experiments.main(CAMPAIGN_ARGS + list(extra_args) + ["--out", out_dir])
+    rc = experiments.main(CAMPAIGN_ARGS + list(extra_args) + confirm_args(confirmation) + ["--out", out_dir])
     assert rc == 0
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in read_jsonl(os.path.join(out_dir, "results.jsonl"))]
 

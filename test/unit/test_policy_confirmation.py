@@ -178,7 +178,8 @@ def test_track_position_mean_or_last():
 
 def test_config_yaml_matches_the_code_and_rejects_bad_values():
     raw = load_yaml(package_path("config", "policy.yaml"))["confirmation"]
-    assert load_confirmation_config() == ConfirmationConfig(**raw) == ConfirmationConfig(rule="tracked")
+    # the shipped block = the code's tracked rule with the footprint veto off (chosen on the tune range)
+    assert load_confirmation_config() == ConfirmationConfig(**raw) == replace(TRACKED, min_footprint_share=0.0)
     assert load_confirmation_config(overrides={"rule": "any"}).rule == "any"
     with pytest.raises(ValueError):
         confirmation_from_mapping({"rule": "sometimes"})
@@ -414,11 +415,12 @@ def test_footprint_length_must_match_and_parameters_are_checked():
             ConfirmationConfig(rule="tracked", **bad)
 
 
-def test_shipped_tracked_rule_has_the_veto_on():
+def test_shipped_tracked_rule_has_the_veto_off_and_the_margin_on():
     cfg = load_confirmation_config()
-    assert cfg == TRACKED
-    assert cfg.min_footprint_share > 0 and cfg.fov_margin > 0
-    assert cfg.min_footprint_rms < cfg.max_footprint_rms
+    assert cfg == replace(TRACKED, min_footprint_share=0.0) and cfg.min_footprint_views == 0
+    assert cfg.fov_margin > 0 and cfg.min_moving_windows == 2
+    # the veto's bands stay as they were, for --confirm min_footprint_share=0.34
+    assert TRACKED.min_footprint_share == 0.34 and cfg.min_footprint_rms < cfg.max_footprint_rms
     assert 0 < cfg.min_leg_radius < cfg.max_leg_radius < 0.074  # below the fitted radius of a cone
 
 

@@ -52,7 +52,7 @@ def test_replay_notices_a_changed_policy():
 @pytest.mark.parametrize("world,scenario,preset,seed", pg.EPISODES_E2E)
 def test_episodes_end_to_end_match_the_goldens(world, scenario, preset, seed):
     golden = BY_CASE["%s/%s/%s/%d" % (world, scenario, preset, seed)]
-    verdict, messages = pg.compare_episode(golden, pg.run_case(golden["case"]))
+    verdict, messages = pg.compare_episode(golden, pg.run_case(golden["case"], confirmation=golden["confirmation"]))
     if verdict == "inputs":
         pytest.skip("the policy's inputs changed before any of its answers did (simulator, perception, navigation "
                     "or config changed): %s; the replay tests still check the policy. Re-record with "
@@ -63,7 +63,9 @@ def test_episodes_end_to_end_match_the_goldens(world, scenario, preset, seed):
 def test_campaign_results_match_the_goldens(tmp_path):
     """The golden campaign's runs in one world (the same plan order as the recorded file's)."""
     want_recs = [r for r in GOLDEN["campaign"]["results"] if r["world"] == pg.CAMPAIGN_TEST_WORLD]
-    runs = pg.run_campaign(["--jobs", "1", "--worlds", pg.CAMPAIGN_TEST_WORLD], str(tmp_path))
+    # with the tracked rule the goldens were recorded with (config/policy.yaml's may have changed since)
+    recorded = next(r["confirmation"] for r in GOLDEN["episodes"])
+    runs = pg.run_campaign(["--jobs", "1", "--worlds", pg.CAMPAIGN_TEST_WORLD], str(tmp_path), recorded)
     # fields added to the results after the recording (e.g. the collision causes) are not compared
     got = [pg.canonical({k: r.get(k) for k in w}) for r, w in zip(runs, want_recs)] + \
         [pg.canonical(r) for r in runs[len(want_recs):]]
@@ -72,7 +74,7 @@ def test_campaign_results_match_the_goldens(tmp_path):
     if got != want:
         world, scenario, preset, seed = pg.EPISODES_E2E[0]
         golden = BY_CASE["%s/%s/%s/%d" % (world, scenario, preset, seed)]
-        if pg.compare_episode(golden, pg.run_case(golden["case"]))[0] == "inputs":
+        if pg.compare_episode(golden, pg.run_case(golden["case"], confirmation=golden["confirmation"]))[0] == "inputs":
             pytest.skip("the episodes' inputs changed (not the policy); re-record the goldens if intended")
     assert [json.loads(r)["key"] for r in got] == [json.loads(r)["key"] for r in want]
     for a, b in zip(got, want):

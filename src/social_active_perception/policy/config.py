@@ -182,6 +182,7 @@ def config_from_mapping(values: Mapping[str, Any], overrides: Optional[Mapping[s
     """
     values = dict(values)
     values.pop("confirmation", None)  # policy/confirmation.py reads it (load_confirmation_config)
+    values.pop("window", None)  # perception/window.WindowConfig (policy/confirmation.load_window_config)
     overrides = dict(overrides or {})
     name = overrides.pop("preset", None) or values.pop("preset", None) or "thesis_examples"
     values.pop("preset", None)

@@ -67,7 +67,7 @@ from scipy.optimize import linear_sum_assignment
 
 from social_active_perception.io_utils import load_yaml, package_path
 from social_active_perception.perception.footprint import footprints_from_json
-from social_active_perception.perception.window import LaserView
+from social_active_perception.perception.window import LaserView, WindowConfig
 from social_active_perception.policy.memory import as_points
 
 RULES = ("any", "tracked")
@@ -152,6 +152,13 @@ def load_confirmation_config(path: Optional[str] = None, overrides: Optional[Map
     """``confirmation`` of config/policy.yaml (or ``path``) with ``overrides`` (e.g. ``{"rule": "tracked"}``)."""
     data = load_yaml(path or package_path("config", "policy.yaml")) or {}
     return confirmation_from_mapping(data.get("confirmation"), overrides)
+
+
+def load_window_config(path: Optional[str] = None, overrides: Optional[Mapping[str, Any]] = None) -> WindowConfig:
+    """``window`` of config/policy.yaml (or ``path``) with ``overrides``: how a perception window's detections
+    become its people (:class:`~social_active_perception.perception.window.WindowConfig`)."""
+    data = load_yaml(path or package_path("config", "policy.yaml")) or {}
+    return WindowConfig.from_mapping(dict(data.get("window") or {}, **dict(overrides or {})))
 
 
 @dataclass
