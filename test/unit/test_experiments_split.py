@@ -231,3 +231,20 @@ def test_rescore_confirms_a_recorded_walker_only_with_the_walker_path():
     assert two["all"]["fraction_confirmed"]["mean"] == 0.5  # the walker, not the unflagged detections
     assert two["all"]["false_people"]["mean"] == 0.0
     assert "| as run | corridor | 2 | 1 | 1 of 1 |" in "\n".join(gen_report.rescore_markdown(res, "tune"))
+
+
+def test_budget_curve_counts_people_confirmed_within_each_budget():
+    a = dict(_rec("gen_lab_10000", "DANGER", "deterministic", 0, 4, 3), actions=20,
+             first_confirmed_action={"0": 0, "1": 4, "2": 12})
+    b = dict(_rec("gen_hall_10000", "DISCOVER", "deterministic", 0, 2, 2), actions=9,
+             first_confirmed_action={"5": 3, "6": 9})  # stopped early: everyone confirmed at action 9
+    other = dict(_rec("gen_hall_10000", "-", "static", 0, 2, 2), first_confirmed_action={"5": 0, "6": 0})
+    curve = gen_report.budget_curve([a, b, other], experiments.budget_steps(20) + [30])
+    assert sorted(curve) == ["all", "hall", "lab"] and sorted(curve["all"]) == [5, 10, 15, 20]  # 30 > the runs' 20
+    assert curve["lab"][5]["fraction_confirmed"]["mean"] == 0.5 and curve["lab"][15]["fraction_confirmed"]["mean"] == 0.75
+    assert curve["hall"][5]["fraction_confirmed"]["mean"] == 0.5 and curve["hall"][10]["everyone"]["k"] == 1
+    assert curve["all"][10]["fraction_confirmed"]["mean"] == pytest.approx(0.5 * (0.5 + 1.0))
+    md = "\n".join(gen_report.budget_markdown(curve, "tune", "social_confirm_auto"))
+    assert "| lab | 1 | 0.500 (0%) | 0.500 (0%) | 0.750 (0%) | 0.750 (0%) |" in md
+    assert "| **all** | 2 | 0.500 (0%) | 0.750 (50%) |" in md
+    assert experiments.budget_steps(60) == [5, 10, 15, 20, 30, 40, 50, 60] and experiments.budget_steps(12) == [5, 10, 12]

@@ -589,6 +589,12 @@ def footprint_description(c: Dict[str, Any]) -> str:
     return text
 
 
+def budget_steps(budget: int) -> List[int]:
+    """The action budgets of the budget table: 5, 10, 15, 20, then every 10 up to ``budget`` (and ``budget``)."""
+    steps = [k for k in (5, 10, 15) if k < budget] + list(range(20, budget, 10)) + [int(budget)]
+    return sorted(set(k for k in steps if k >= 1))
+
+
 def window_description(w: Optional[Dict[str, Any]]) -> str:
     """How the campaign's windows merged their detections (config/policy.yaml ``window``), as a sentence."""
     if not w:
@@ -657,6 +663,8 @@ def results_markdown(summary: Dict[str, Any], command: str, opts: Dict[str, Any]
     if summary.get("gen"):
         lines += gen_report.gen_markdown(summary["gen"], lambda p: preset_of(p, opts))
         lines += gen_report.presets_table(summary["gen"], lambda p: preset_of(p, opts), PRESET_NOTES)
+        lines += gen_report.budget_markdown(summary.get("gen_budget") or {}, gen_report.split_label(summary["gen"]),
+                                            opts["policy_preset"])
         lines += gen_report.rescore_markdown(summary.get("gen_rescore") or {}, gen_report.split_label(summary["gen"]))
         lines += attribution.attribution_markdown(summary.get("gen_attribution") or {},
                                                   gen_report.split_label(summary["gen"]))
@@ -1021,6 +1029,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         summary["classifier_comparison"] = classifier_comparison(records, opts["classifier"],
                                                                  opts["compare_classifiers"])
     summary["options"] = opts
+    if summary.get("gen"):  # issue 17 item 3: is it the rule or the budget?
+        summary["gen_budget"] = gen_report.budget_curve(records, budget_steps(args.gen_max_actions))
     if args.record_snapshots and summary.get("gen"):  # the walker path re-scored offline (issue 17 item 5)
         summary["gen_rescore"] = gen_report.rescore(records, opts["confirmation"], window=opts["window"],
                                                     conf_thresh=opts["conf_thresh"])

@@ -151,6 +151,63 @@ def summarize_gen(records: List[Dict[str, Any]]) -> Dict[str, Any]:
     return out
 
 
+def budget_curve(records: List[Dict[str, Any]], budgets: Sequence[int], policy: str = "deterministic"
+                 ) -> Dict[str, Any]:
+    """How the default policy's fraction confirmed grows with the action budget, from its generated runs:
+    ``{family: {budget: {"runs", "fraction_confirmed" (mean interval), "everyone" (Wilson)}}}`` (family ``all``
+    too, both scenarios pooled). A run is causal, so its first ``k`` actions are the run a budget of ``k`` would
+    have made: a person counts at budget ``k`` when first confirmed within ``k`` actions (``first_confirmed_action``,
+    0 = before the first action). Budgets above the runs' own (``actions`` of a run that did not stop early) are
+    left out."""
+    rs = [r for r in records if r.get("suite") == "gen" and r["policy"] == policy and r["scenario"] in SCENARIOS
+          and int(r["n_true_people"])]
+    out: Dict[str, Any] = {}
+    if not rs:
+        return out
+    ran = max(int(r["actions"]) for r in rs)
+    for fam in sorted({r["family"] for r in rs}) + [ALL]:
+        mine = [r for r in rs if fam in (ALL, r["family"])]
+        per: Dict[int, Any] = {}
+        for k in budgets:
+            if k > ran:
+                continue
+            frac, every = [], 0
+            for r in mine:
+                n = int(r["n_true_people"])
+                got = sum(1 for v in (r.get("first_confirmed_action") or {}).values() if int(v) <= k)
+                frac.append(got / float(n))
+                every += int(got == n)
+            per[int(k)] = {"runs": len(mine), "fraction_confirmed": metrics.mean_interval(frac),
+                           "everyone": metrics.wilson_interval(every, len(mine))}
+        out[fam] = per
+    return out
+
+
+def budget_markdown(curve: Dict[str, Any], label: str, preset: str) -> List[str]:
+    """Markdown table of :func:`budget_curve`: a row per family, a column per budget."""
+    if not curve or not curve.get(ALL):
+        return []
+    budgets = sorted(curve[ALL])
+    lines = ["### Fraction confirmed by action budget (%s)" % label, "",
+             "The default (%s), both scenarios pooled: of each run's people, the share first confirmed within the first "
+             "*k* actions, and the share of runs with everyone confirmed by then (runs are causal: their first *k* "
+             "actions are the run a budget of *k* would have made). A curve that still rises at the campaign's budget "
+             "says the budget limits it; a flat one, the rule or the perception." % preset, "",
+             "| family | runs | " + " | ".join("k = %d" % k for k in budgets) + " |",
+             "|---|---:|" + "---|" * len(budgets)]
+    for fam in sorted(curve, key=lambda f: (f == ALL, ("lab", "office", "corridor", "hall", f).index(f)
+                                             if f in ("lab", "office", "corridor", "hall") else 4)):
+        per = curve[fam]
+        if not per:
+            continue
+        runs = next(iter(per.values()))["runs"]
+        cells = ["%.3f (%.0f%%)" % (per[k]["fraction_confirmed"]["mean"], 100 * per[k]["everyone"]["mean"])
+                 if k in per else "-" for k in budgets]
+        lines.append("| %s | %d | %s |" % ("**%s**" % fam if fam == ALL else fam, runs, " | ".join(cells)))
+    lines += ["", "Cells: mean fraction confirmed (share of runs with everyone confirmed).", ""]
+    return lines
+
+
 def split_label(gen: Dict[str, Any]) -> str:
     """``test (world seeds 20000-20019 of 20000-20099, run seed 0)``."""
     rng = gen.get("split_seeds")
