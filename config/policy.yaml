@@ -171,3 +171,4 @@ window:
   moving_position: last       # a track that moved in the window: mean of its detections | last (its latest detection)
   moving_spread: 0.2          # m, a track whose detections spread over more than this moved (besides the tracker's moving flag)
   flag_spread: .inf           # m, such a track also carries the moving flag (walker path) beyond this spread (.inf: the tracker's flag only; 0.3-0.5 measured: more walkers, more false people)
+  chain_radius: 0.7           # m, a track that ended within this of where a later track of the window began is the same person (the tracker lost a walker; 0: off; 0.3-1.0 measured, 0.7 fewest false people)

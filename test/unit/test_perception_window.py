@@ -270,3 +270,28 @@ def test_a_track_that_spread_is_at_its_last_detection_even_without_the_moving_fl
     c, _, _, _ = pw.merge_window(jitter, [0.9, 0.8, 0.7], [False] * 3, [5] * 3, [0, 1, 2], cfg)
     w = np.array([0.9, 0.8, 0.7])
     np.testing.assert_allclose(c, [(jitter * w[:, None]).sum(axis=0) / w.sum()])
+
+
+def test_fragments_of_a_lost_walker_are_joined_and_the_entry_is_where_it_ended():
+    xy, scan = _walker_scans()  # 15 scans along +x
+    ids = np.where(scan < 6, 3, 8)  # the tracker lost it after scan 5 and started track 8 at scan 6
+    far = np.array([[1.5, 3.0]])  # someone else, 3 m away, in scan 7: track 5
+    all_xy = np.vstack([xy, far])
+    all_ids = np.concatenate([ids, [5]])
+    all_scan = np.concatenate([scan, [7]])
+    joined = pw.chain_tracks(all_xy, all_ids, all_scan, 0.7)
+    assert joined[:15].tolist() == [8] * 15 and joined[15] == 5
+    assert pw.chain_tracks(all_xy, all_ids, all_scan, 0.0).tolist() == all_ids.tolist()
+    cfg = pw.WindowConfig("track", 0.5, "last", 0.2, chain_radius=0.7)
+    c, _, s, _ = pw.merge_window(all_xy, np.full(16, 0.8), np.zeros(16, dtype=bool), all_ids, all_scan, cfg)
+    order = np.argsort(c[:, 1])
+    np.testing.assert_allclose(c[order], [xy[-1], far[0]])
+    assert s[order].tolist() == [15, 1]
+    # without the chain the lost fragment stays a second person, 0.52 m behind at its own last detection
+    c0, _, _, _ = pw.merge_window(all_xy, np.full(16, 0.8), np.zeros(16, dtype=bool), all_ids, all_scan,
+                                  pw.WindowConfig("track", 0.5, "last", 0.2))
+    assert len(c0) == 3
+    # a track that began before another ended (both seen at once) is not joined to it
+    both = pw.chain_tracks(np.array([[0.0, 0.0], [0.3, 0.0], [0.1, 0.0], [0.4, 0.0]]), np.array([1, 2, 1, 2]),
+                           np.array([0, 0, 1, 1]), 0.7)
+    assert both.tolist() == [1, 2, 1, 2]

@@ -126,15 +126,39 @@ def merge_flagged_detections(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray
     return np.asarray(centres), np.asarray(best), np.asarray(support, dtype=np.int64), np.asarray(flagged, dtype=bool)
 
 
+def chain_tracks(xy: np.ndarray, track_ids: np.ndarray, scan: np.ndarray, radius: float) -> np.ndarray:
+    """(K,) track ids with consecutive fragments of one person joined: a track whose last detection lies within
+    ``radius`` m of the first detection of a track that began after it ended (the tracker lost a walker and
+    started a new track) takes the later track's id; chains (A -> B -> C) join too. ``radius`` 0: unchanged."""
+    ids = np.asarray(track_ids, dtype=np.int64).reshape(-1).copy()
+    if radius <= 0:
+        return ids
+    tracks = [int(t) for t in np.unique(ids[ids >= 0])]
+    first = {t: int(np.flatnonzero(ids == t)[np.argmin(scan[ids == t])]) for t in tracks}
+    last = {t: int(np.flatnonzero(ids == t)[np.argmax(scan[ids == t])]) for t in tracks}
+    alive = set(tracks)
+    for a in sorted(tracks, key=lambda t: scan[first[t]]):  # a few tracks per window: a loop over tracks
+        later = [b for b in alive if b != a and scan[first[b]] > scan[last[a]]
+                 and float(np.hypot(*(xy[first[b]] - xy[last[a]]))) <= radius]
+        if later:
+            b = min(later, key=lambda t: (scan[first[t]], float(np.hypot(*(xy[first[t]] - xy[last[a]])))))
+            ids[ids == a] = b
+            first[b] = first[a]  # a began before b: b now starts where a did
+            alive.discard(a)
+    return ids
+
+
 def group_by_track(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, track_ids: np.ndarray, scan: np.ndarray,
-                   moving_last: bool = True, moving_spread: float = float("inf"), flag_spread: float = float("inf")):
+                   moving_last: bool = True, moving_spread: float = float("inf"), flag_spread: float = float("inf"),
+                   chain_radius: float = 0.0):
     """One entry per pipeline track id (``track_ids`` >= 0) of a window's detections, the others as they are:
     -> (xy (M,2), best conf (M,), flag (M,), count (M,), at_last (M,) bool). A track's position is the
     confidence-weighted mean of its detections or, with ``moving_last``, for a track that moved in the window
     (flagged moving, or its detections spread over more than ``moving_spread`` m, the diagonal of their
     bounding box) its detection of the latest scan (``scan`` (K,) index; ``at_last`` True): the walker is
     there at the end of the window, the mean lies behind it. A track whose detections spread over more than
-    ``flag_spread`` m is flagged moving (besides the tracker's own flag)."""
+    ``flag_spread`` m is flagged moving (besides the tracker's own flag). Fragments of one track are joined
+    first (:func:`chain_tracks` with ``chain_radius``)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     conf = np.asarray(conf, dtype=float).reshape(-1)
     flags = np.asarray(flags, dtype=bool).reshape(-1)
@@ -142,6 +166,7 @@ def group_by_track(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, track_id
     scan = np.asarray(scan, dtype=np.int64).reshape(-1)
     if not (ids.shape == conf.shape == flags.shape == scan.shape):
         raise ValueError("track ids / scan indices need one value per detection")
+    ids = chain_tracks(xy, ids, scan, chain_radius)
     loose = ids < 0
     out_xy = [xy[loose]]
     out_conf, out_flag = [conf[loose]], [flags[loose]]
@@ -181,13 +206,15 @@ class WindowConfig:
     track that moved in the window (flagged moving by the tracker, or its detections spread over more than
     ``moving_spread`` m) at its latest detection (``mean``: the mean of the window's detections); a track whose
     detections spread over more than ``flag_spread`` m carries the moving flag (the tracked rule's walker path)
-    even when the tracker did not flag it (``inf``: the tracker's flag only)."""
+    even when the tracker did not flag it (``inf``: the tracker's flag only); ``chain_radius`` > 0 joins the
+    fragments of a track the tracker lost and started again within the window (:func:`chain_tracks`)."""
 
     merge: str = "radius"
     merge_radius: float = 0.5
     moving_position: str = "mean"
     moving_spread: float = float("inf")
     flag_spread: float = float("inf")
+    chain_radius: float = 0.0
 
     def __post_init__(self) -> None:
         if self.merge not in WINDOW_MERGES:
@@ -196,13 +223,13 @@ class WindowConfig:
             raise ValueError("window moving_position must be mean or last, got %r" % (self.moving_position,))
         if not self.merge_radius > 0:
             raise ValueError("window merge_radius must be > 0")
-        if not (self.moving_spread >= 0 and self.flag_spread >= 0):
-            raise ValueError("window moving_spread and flag_spread must be >= 0")
+        if not (self.moving_spread >= 0 and self.flag_spread >= 0 and self.chain_radius >= 0):
+            raise ValueError("window moving_spread, flag_spread and chain_radius must be >= 0")
 
     @classmethod
     def from_mapping(cls, values: Optional[Mapping[str, Any]]) -> WindowConfig:
         d = dict(values or {})
-        numbers = ("merge_radius", "moving_spread", "flag_spread")
+        numbers = ("merge_radius", "moving_spread", "flag_spread", "chain_radius")
         unknown = sorted(set(d) - {"merge", "moving_position"} - set(numbers))
         if unknown:
             raise ValueError("unknown window parameter(s): %s" % ", ".join(unknown))
@@ -217,7 +244,7 @@ def merge_window(xy: np.ndarray, conf: np.ndarray, flags: np.ndarray, track_ids:
         return merge_flagged_detections(xy, conf, flags, config.merge_radius)
     g_xy, g_conf, g_flag, g_n, g_anchor = group_by_track(xy, conf, flags, track_ids, scan,
                                                          config.moving_position == "last", config.moving_spread,
-                                                         config.flag_spread)
+                                                         config.flag_spread, config.chain_radius)
     return merge_flagged_detections(g_xy, g_conf, g_flag, config.merge_radius, counts=g_n, anchor=g_anchor)
 
 
@@ -306,12 +333,13 @@ class PerceptionWindow:
     def __init__(self, point_resolution: float = 0.15, merge_radius: float = 0.5, conf_thresh: float = 0.35,
                  min_support: int = 1, footprint: Optional[FootprintConfig] = None, merge: str = "radius",
                  moving_position: str = "mean", moving_spread: float = float("inf"),
-                 flag_spread: float = float("inf")) -> None:
+                 flag_spread: float = float("inf"), chain_radius: float = 0.0) -> None:
         if point_resolution < 0 or merge_radius <= 0 or not 0 <= conf_thresh <= 1 or min_support < 1:
             raise ValueError("bad window parameters")
         self.point_resolution = float(point_resolution)
         self.merge_radius = float(merge_radius)
-        self.merge_config = WindowConfig(merge, self.merge_radius, moving_position, moving_spread, flag_spread)
+        self.merge_config = WindowConfig(merge, self.merge_radius, moving_position, moving_spread, flag_spread,
+                                         chain_radius)
         self.conf_thresh = float(conf_thresh)
         self.min_support = int(min_support)
         self.footprint_config = footprint or FootprintConfig()
