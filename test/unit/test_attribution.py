@@ -79,3 +79,29 @@ def test_rewindow_reproduces_the_radius_merge_and_moves_a_walker_to_its_last_det
 @pytest.mark.parametrize("reason", at.MISS_REASONS)
 def test_every_miss_reason_sorts_before_unknown_names(reason):
     assert at._sort_key(at.MISS_REASONS, reason) < at._sort_key(at.MISS_REASONS, "zzz")
+
+
+def test_cumulative_applies_each_step_on_top_of_the_previous_ones():
+    xy = np.stack([1.0 + 1.3 * np.arange(15) / 15.0, np.zeros(15)], axis=1)
+    det = {"xy": xy.tolist(), "conf": [0.8] * 15, "moving": [1] * 15, "track": [4] * 15, "scan": list(range(15))}
+
+    def walker_window(k, dx):
+        r = rec(k, (0.0, 0.0, 0.0), [[1.2167 + dx, 0.0], [1.7367 + dx, 0.0], [2.1267 + dx, 0.0]], [0.8] * 3,
+                [[2.2133 + dx, 0.0]], [3], moving=[True] * 3)
+        d = dict(det, xy=(xy + [dx, 0.0]).tolist())
+        r.update(footprint=[None] * 3, outline_radius=[None] * 3, support=[5] * 3, detections=d)
+        return r
+
+    records = [{"suite": "gen", "family": "corridor", "world": "w", "walking_ids": [3],
+                "snapshots": [walker_window(0, 0.0), walker_window(1, 0.1)]}]
+    rule = dict(RULE.to_dict(), min_moving_windows=2)
+    rows = at.cumulative(records, rule, {"merge": "radius"},
+                         [("track", {}, {"merge": "track", "moving_position": "mean"}),
+                          ("last", {}, {"moving_position": "last"})], 0.75)
+    assert [n for n, _ in rows] == ["as run", "track", "last"]
+    # radius: three entries per window, the walker matched by the last one, the two behind it false;
+    # track + mean: one entry 0.6 m behind the walker (a false person, the walker missed); track + last: the walker
+    assert [a["false_people"] for _, a in rows] == [2, 1, 0]
+    assert [a["confirmed"] for _, a in rows] == [1, 0, 1]
+    md = "\n".join(at.cumulative_markdown(rows))
+    assert "| **false people** | **2** | **1** | **0** |" in md

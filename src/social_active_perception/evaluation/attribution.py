@@ -211,3 +211,48 @@ def attribution_markdown(res: Mapping[str, Any], label: str, title: str = "Attri
         lines.append("| %s | %d | %s |" % (c, a["false"][c], ", ".join(str(res[f]["false"].get(c, 0)) for f in fams)))
     lines.append("")
     return lines
+
+
+Step = Tuple[str, Mapping[str, Any], Optional[Mapping[str, Any]]]
+
+
+def cumulative(records: Sequence[Mapping[str, Any]], confirmation: Mapping[str, Any], window: Mapping[str, Any],
+               steps: Sequence[Step], conf_thresh: float, load_world=None) -> List[Tuple[str, Dict[str, Any]]]:
+    """:func:`attribute_records` (family ``all``) after each of ``steps`` applied on top of the previous ones:
+    (name, confirmation overrides, window overrides (None: none at this step)); the first result is the runs
+    as recorded (``confirmation`` and ``window`` as they ran). Window overrides merge the recorded per-scan
+    detections again (a step before any window override keeps the windows as recorded)."""
+    conf, win = dict(confirmation), None
+    out = [("as run", attribute_records(records, conf, load_world=load_world)["all"])]
+    for name, c_over, w_over in steps:
+        conf.update(c_over)
+        if w_over is not None:
+            win = dict(win or window, **w_over)
+        res = attribute_records(records, conf, load_world=load_world, conf_thresh=conf_thresh,
+                                window=None if win is None else WindowConfig.from_mapping(win))
+        out.append((name, res["all"]))
+    return out
+
+
+def cumulative_markdown(rows: Sequence[Tuple[str, Mapping[str, Any]]]) -> List[str]:
+    """One table of :func:`cumulative`: a column per step, rows = people found / confirmed, false people, and
+    the count of each reason and false-person class."""
+    if not rows:
+        return []
+    reasons = sorted({k for _, a in rows for k in a["missed"]}, key=lambda n: _sort_key(MISS_REASONS, n))
+    classes = sorted({k for _, a in rows for k in a["false"]}, key=lambda n: _sort_key(FALSE_CLASSES, n))
+    lines = ["| | " + " | ".join(name for name, _ in rows) + " |", "|---|" + "---:|" * len(rows)]
+
+    def row(label: str, values: Iterable[Any]) -> None:
+        lines.append("| %s | %s |" % (label, " | ".join(str(v) for v in values)))
+
+    row("people found (thesis rule)", [a["found"] for _, a in rows])
+    row("people confirmed", [a["confirmed"] for _, a in rows])
+    for r in reasons:
+        row("not confirmed: %s (walking)" % r, ["%d (%d)" % (sum(a["missed"].get(r, [0, 0])[:2]),
+                                                             a["missed"].get(r, [0, 0])[1]) for _, a in rows])
+    row("**false people**", ["**%d**" % a["false_people"] for _, a in rows])
+    for c in classes:
+        row("false: %s" % c, [a["false"].get(c, 0) for _, a in rows])
+    lines.append("")
+    return lines
