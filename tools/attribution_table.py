@@ -40,7 +40,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     with open(os.path.join(args.campaign, "summary.json"), encoding="utf-8") as f:
         opts = json.load(f)["options"]
-    records = [r for r in read_jsonl(os.path.join(args.campaign, "results.jsonl")) if r.get("suite") == "gen"]
+    records = [r for r in read_jsonl(os.path.join(args.campaign, "results.jsonl"))
+               if r.get("suite") == "gen" and r.get("policy") == "deterministic"]  # the default, no baselines
     if not records or not all(r.get("snapshots") for r in records):
         print("attribution_table: %s has no generated runs with snapshots (--record-snapshots)" % args.campaign,
               file=sys.stderr)

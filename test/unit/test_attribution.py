@@ -105,3 +105,12 @@ def test_cumulative_applies_each_step_on_top_of_the_previous_ones():
     assert [a["confirmed"] for _, a in rows] == [1, 0, 1]
     md = "\n".join(at.cumulative_markdown(rows))
     assert "| **false people** | **2** | **1** | **0** |" in md
+
+
+def test_attribute_records_leaves_out_the_baselines():
+    truth = [[3.0, 0.0]]
+    snaps = [rec(0, (0, 0, 0), [[3.0, 0.0]], [0.9], truth, [0]), rec(1, (0, 0, 0), [[3.0, 0.0]], [0.9], truth, [0])]
+    mine = {"suite": "gen", "family": "hall", "world": "w", "snapshots": snaps, "walking_ids": [],
+            "policy": "deterministic"}
+    res = at.attribute_records([mine, dict(mine, policy="static")], RULE.to_dict())
+    assert res["all"]["runs"] == 1 and res["hall"]["missed"] == {"viewpoint baseline": [1, 0, 1]}

@@ -150,8 +150,10 @@ def _false_class(p: np.ndarray, truth: np.ndarray, ids: List[int], walk: set, ma
 
 def attribute_records(records: Sequence[Mapping[str, Any]], confirmation: Mapping[str, Any],
                       overrides: Optional[Mapping[str, Any]] = None, load_world=None,
-                      window: Optional[WindowConfig] = None, conf_thresh: float = 0.35) -> Dict[str, Any]:
-    """:func:`attribute_run` over the generated runs with snapshots, pooled per family and ``all``:
+                      window: Optional[WindowConfig] = None, conf_thresh: float = 0.35,
+                      policy: str = "deterministic") -> Dict[str, Any]:
+    """:func:`attribute_run` over the generated runs of ``policy`` (the default; both scenarios, no
+    baselines) with snapshots, pooled per family and ``all``:
     ``{family: {"runs", "people", "found", "confirmed", "missed": {reason: [standing, walking, alone]},
     "false": {class: n}, "false_people"}}``. ``load_world(name)`` gives each run's World (None: no
     furniture / wall names); ``window``: merge each window's recorded detections again
@@ -160,7 +162,7 @@ def attribute_records(records: Sequence[Mapping[str, Any]], confirmation: Mappin
     out: Dict[str, Any] = {}
     worlds: Dict[str, Any] = {}
     for r in records:
-        if r.get("suite") != "gen" or not r.get("snapshots"):
+        if r.get("suite") != "gen" or not r.get("snapshots") or r.get("policy", policy) != policy:
             continue
         world = None
         if load_world is not None:
