@@ -25,7 +25,8 @@ from social_active_perception.sim.world import load_world  # noqa: E402
 
 STEPS = (
     ("footprint veto off", {"min_footprint_share": 0.0}, None),
-    ("+ merge by track id", {}, {"merge": "track", "moving_position": "mean"}),
+    ("+ merge by track id", {}, {"merge": "track", "moving_position": "mean", "moving_spread": float("inf"),
+                                 "flag_spread": float("inf"), "chain_radius": 0.0}),
     ("+ moved tracks at their last detection", {}, {"moving_position": "last", "moving_spread": 0.2}),
     ("+ lost fragments joined", {}, {"chain_radius": 0.7}),
 )
