@@ -44,11 +44,9 @@ def main(argv=None) -> int:
     p = PerceptionPipeline.from_config(args.pipeline)
     print("pipeline %s (threshold in the config %.2f)" % (p.name, p.config.conf_thresh), flush=True)
     sets = real_sets.tune_sequences(far=True)
-    poses = {k: [odometry_poses(s.scans)[0] for s in v] for k, v in sets.items()}
-    comp = real_sets.score_sequences(p, sets["composite"], poses["composite"])
-    far = real_sets.score_sequences(p, sets["composite_far"], poses["composite_far"])
-    comp = ev.Scored(comp.dets + far.dets, comp.confs + far.confs, comp.gts + far.gts)  # near and far, pooled
-    neg = real_sets.score_sequences(p, sets["negative"], poses["negative"])
+    pooled = real_sets.pooled_composites(sets)  # near and far
+    comp = real_sets.score_sequences(p, pooled, [odometry_poses(s.scans)[0] for s in pooled])
+    neg = real_sets.score_sequences(p, sets["negative"], [odometry_poses(s.scans)[0] for s in sets["negative"]])
     real = tc.f1_rows(comp)
     neg_fp = {t: float(np.mean([np.sum(np.asarray(c) >= t) for c in neg.confs])) for t in tc.THRESHOLDS}
     print("real tune sets done (%.0f s)" % (time.time() - t0), flush=True)

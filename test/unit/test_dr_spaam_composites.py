@@ -176,3 +176,12 @@ def test_far_composites_paste_people_farther_and_leave_the_near_draws_alone():
     c = cp.composite_episode(np.random.default_rng(3), [src], tgt, 0, 3, n_people=1, far=(2, 2))
     assert all(np.allclose(np.hypot(p[:, 0], p[:, 1]), 4.0) for p in c[1] if len(p))
     assert sum(len(p) for p in c[1]) > 0
+
+
+def test_pooled_composites_take_near_then_far_each_cut_to_the_limit():
+    from social_active_perception.perception.dr_spaam import real_sets
+
+    sets = {"composite": ["n1", "n2", "n3"], "composite_far": ["f1", "f2"], "positive": ["p"]}
+    assert real_sets.pooled_composites(sets) == ["n1", "n2", "n3", "f1", "f2"]
+    assert real_sets.pooled_composites(sets, 1) == ["n1", "f1"]
+    assert real_sets.pooled_composites({"composite": ["n1"]}) == ["n1"]

@@ -121,6 +121,12 @@ def tune_sequences(root: Optional[str] = None, episodes_per_scanner: int = 12, l
     return out
 
 
+def pooled_composites(sets: Dict[str, List[ScoredSequence]], limit: Optional[int] = None) -> List[ScoredSequence]:
+    """The composite tune sequences the choices are made on: ``composite`` then ``composite_far`` (of
+    :func:`tune_sequences` with ``far=True``), each cut to its first ``limit`` sequences (None: all)."""
+    return [q for k in ("composite", "composite_far") for q in sets.get(k, [])[:limit]]
+
+
 def _with_ranges(scan: data.Scan, ranges: np.ndarray) -> data.Scan:
     return data.Scan(scan.stamp, scan.bag_time, scan.frame_id, scan.angle_min, scan.angle_increment,
                      scan.range_min, scan.range_max, np.asarray(ranges, dtype=np.float32), scan.topic)

@@ -240,11 +240,7 @@ def tune_set(sizes: Sizes) -> Tuple[List[real_sets.ScoredSequence], List[RunSequ
     pooled as in tools/choose_threshold.py; laser poses by scan matching (negative_2's scanners drive)."""
     from social_active_perception.perception.scan_odometry import odometry_poses
 
-    sets = real_sets.tune_sequences(far=True)
-    near, far = sets["composite"], sets["composite_far"]
-    if sizes.tune_sequences:
-        near, far = near[:sizes.tune_sequences], far[:sizes.tune_sequences]
-    comp = near + far
+    comp = real_sets.pooled_composites(real_sets.tune_sequences(far=True), sizes.tune_sequences or None)
     seqs = [RunSequence(q.name, [(s.ranges, s.angles, s.range_min, s.range_max) for s in q.scans],
                         np.array([s.stamp for s in q.scans]), odometry_poses(q.scans)[0]) for q in comp]
     return comp, seqs
