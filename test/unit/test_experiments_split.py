@@ -248,3 +248,21 @@ def test_budget_curve_counts_people_confirmed_within_each_budget():
     assert "| lab | 1 | 0.500 (0%) | 0.500 (0%) | 0.750 (0%) | 0.750 (0%) |" in md
     assert "| **all** | 2 | 0.500 (0%) | 0.750 (50%) |" in md
     assert experiments.budget_steps(60) == [5, 10, 15, 20, 30, 40, 50, 60] and experiments.budget_steps(12) == [5, 10, 12]
+
+
+def test_configs_table_pairs_every_configuration_with_the_first():
+    ref = [r for r in _campaign() if r["policy"] == "deterministic"]
+    other = [dict(r, confirmed_found_ids=list(range(r["n_true_people"] - 1)), confirmed_false_people=2,
+                  collisions_robot_object=1) for r in ref]
+    lines = gen_report.configs_table([("a", ref), ("b", other)], tune_ap={"p": 0.5}, pipelines={"a": "p", "b": "q"})
+    head, rule, row_a, row_b = lines[:4]
+    assert head.count("|") == rule.count("|") == row_a.count("|") == row_b.count("|")
+    cells_a = [c.strip() for c in row_a.split("|")[1:-1]]
+    cells_b = [c.strip() for c in row_b.split("|")[1:-1]]
+    assert cells_a[:4] == ["**a**", "`p`", "0.500", "16"] and cells_b[:4] == ["b", "`q`", "-", "16"]
+    # reference: 14 of 16 runs everyone confirmed (DISCOVER of seed 20000 misses one in lab and hall); b: none
+    assert cells_a[4].startswith("88%") and cells_b[4].startswith("0%")
+    # b confirms 3 of 4 in every run: paired -0.25 in 14 runs, 0 in the 2 where the reference also had 3
+    assert cells_a[6] == "-" and cells_b[6].startswith("%+.3f [" % ((14 * -0.25) / 16))
+    assert cells_b[7].startswith("2.00") and cells_b[8] == "16" and cells_a[8] == "0"
+    assert gen_report.configs_table([("empty", [])]) == []

@@ -516,3 +516,42 @@ def rescore_markdown(res: Dict[str, Any], label: str) -> List[str]:
                 fmt_ci(s["fraction_confirmed"], 3), fmt_ci(s["false_people"])))
     lines.append("")
     return lines
+
+
+def configs_table(campaigns: Sequence[Tuple[str, List[Dict[str, Any]]]], policy: str = "deterministic",
+                  tune_ap: Optional[Dict[str, float]] = None, pipelines: Optional[Dict[str, str]] = None
+                  ) -> List[str]:
+    """One table of whole configurations (a campaign each, same worlds and seeds), the first the reference:
+    ``campaigns`` = [(label, results.jsonl records)]; ``policy`` rows of the generated worlds, both scenarios.
+    *vs first* is the paired difference of the fraction confirmed (same world, scenario and seed);
+    ``tune_ap[pipeline]`` (optional) the detection tune sets' VOC AP0.5 of the campaign's pipeline
+    (``pipelines[label]``)."""
+    def key(r: Dict[str, Any]) -> str:
+        return "%s/%s/%s" % (r["world"], r["scenario"], r["seed"])
+
+    rows = []
+    for label, recs in campaigns:
+        rs = [r for r in recs if r.get("suite") == "gen" and r.get("policy") == policy and r["n_true_people"] > 0]
+        rows.append((label, rs, {key(r): fraction_confirmed(r) for r in rs}))
+    if not rows or not rows[0][1]:
+        return []
+    ref = rows[0][2]
+    lines = ["| configuration | pipeline | detection tune VOC AP0.5 | runs | everyone confirmed | fraction confirmed "
+             "| vs first (paired) | false people / run | robot-driven collisions | DANGER - DISCOVER, actions to "
+             "1st confirmed |", "|---|---|---|---:|---|---|---|---|---:|---|"]
+    for i, (label, rs, frac) in enumerate(rows):
+        everyone = sum(1 for r in rs if len(set(r["confirmed_found_ids"])) >= r["n_true_people"])
+        pipe = (pipelines or {}).get(label, "")
+        ap = (tune_ap or {}).get(pipe)
+        a = by_pair([r for r in rs if r["scenario"] == "DANGER"], first_confirmed)
+        b = by_pair([r for r in rs if r["scenario"] == "DISCOVER"], first_confirmed)
+        lines.append("| %s | %s | %s | %d | %s | %s | %s | %s | %d | %s |" % (
+            ("**%s**" % label) if i == 0 else label, ("`%s`" % pipe) if pipe else "-",
+            "%.3f" % ap if ap is not None else "-", len(rs),
+            fmt_ci(metrics.wilson_interval(everyone, len(rs)), pct=True),
+            fmt_ci(metrics.mean_interval(list(frac.values())), 3),
+            "-" if i == 0 else fmt_diff(metrics.paired_difference(frac, ref)),
+            fmt_ci(metrics.mean_interval([r["confirmed_false_people"] for r in rs])),
+            sum(robot_driven(r) for r in rs), fmt_diff(metrics.paired_difference(a, b), 2)))
+    lines.append("")
+    return lines
