@@ -7,8 +7,11 @@ Subscribes ``scan`` (sensor_msgs/LaserScan, remap it to the RAW scan, e.g. ``sca
 that wants the classifier's ``scan_likely`` - the thesis' hybrid - computes it itself). Publishes, for
 every scan while anybody listens:
 
-- ``detections`` (social_active_perception/DetectedPeople): header = the scan's header, one pose per
-  person in the scan frame (identity orientation), confidences >= the pipeline's ``conf_thresh``;
+- ``detections`` (social_active_perception/DetectedPeople, :func:`.people_msgs.detections_to_msgs`):
+  header = the scan's header, one pose per person in the scan frame (identity orientation),
+  confidences >= the pipeline's ``conf_thresh``; when the tracker ran on the scan, per pose its
+  ``moving`` flag and ``track_ids`` (the id of its track, as on ``people_tracked``; -1: no track),
+  else both empty;
 - ``dr_spaam_detections`` (geometry_msgs/PoseArray), same poses;
 - ``dr_spaam_rviz`` (visualization_msgs/Marker LINE_LIST): a circle of 0.2 m per detection;
 
@@ -52,13 +55,12 @@ Private parameters (defaults: ``config/perception.yaml``):
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Optional, Tuple
 
 import numpy as np
 import rospy
 import tf2_ros
-from geometry_msgs.msg import Point, Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from sensor_msgs.msg import LaserScan
 from visualization_msgs.msg import Marker, MarkerArray
@@ -73,45 +75,9 @@ from social_active_perception.perception.pipeline import (
 from social_active_perception.ros.grid_msgs import GridMsgError, grid_from_msg
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
 from social_active_perception.ros.params import ParamReader, build_node
-from social_active_perception.ros.people_msgs import people_markers, tracks_to_msg
+from social_active_perception.ros.people_msgs import detections_to_msgs, people_markers, tracks_to_msg
 from social_active_perception.ros.pipeline_params import laser_pose_from_transform, node_overrides
 from social_active_perception.ros.throttle import FaultLog, fault_kind
-
-MARKER_RADIUS = 0.2
-MARKER_SEGMENTS = 12
-
-
-def detections_to_msgs(header: Any, xy: np.ndarray, conf: np.ndarray,
-                       moving: Optional[np.ndarray] = None) -> Tuple[DetectedPeople, PoseArray, Marker]:
-    """The three output messages of one scan (pure conversion; ``xy`` (K, 2) in the scan frame;
-    ``moving`` (K,) the tracker's flags, None = no tracker: an empty ``moving`` field)."""
-    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    conf = np.asarray(conf, dtype=np.float64).reshape(-1)
-    poses = []
-    for x, y in xy:  # loop over detections (a handful)
-        p = Pose()
-        p.position.x, p.position.y, p.position.z = float(x), float(y), 0.0
-        p.orientation.w = 1.0
-        poses.append(p)
-    det = DetectedPeople(header=header, poses=poses, confidences=[float(c) for c in conf],
-                         moving=[] if moving is None else [bool(m) for m in np.asarray(moving).reshape(-1)])
-    arr = PoseArray(header=header, poses=list(poses))
-    mk = Marker()
-    mk.header = header
-    mk.ns = "dr_spaam"
-    mk.id = 0
-    mk.type = Marker.LINE_LIST
-    mk.action = Marker.ADD
-    mk.pose.orientation.w = 1.0
-    mk.scale.x = 0.03
-    mk.color.r, mk.color.g, mk.color.b, mk.color.a = 1.0, 0.0, 0.0, 1.0
-    if len(xy):
-        ang = np.linspace(0.0, 2.0 * math.pi, MARKER_SEGMENTS + 1)
-        cx, cy = MARKER_RADIUS * np.cos(ang), MARKER_RADIUS * np.sin(ang)
-        seg = np.stack([np.stack([cx[:-1], cy[:-1]], 1), np.stack([cx[1:], cy[1:]], 1)], 1).reshape(-1, 2)
-        pts = (xy[:, None, :] + seg[None, :, :]).reshape(-1, 2)
-        mk.points = [Point(x=float(a), y=float(b), z=0.0) for a, b in pts]
-    return det, arr, mk
 
 
 class DrSpaamNode:
@@ -245,11 +211,11 @@ class DrSpaamNode:
         xy, conf, reason = self.detect(msg)
         if reason:
             self._warn(reason)
-        moving = None
+        moving = track_ids = None
         if self.last is not None and self.last.tracks is not None:  # the tracker ran on this scan
-            moving = self.last.people_moving
+            moving, track_ids = self.last.people_moving, self.last.people_track_id
         self._publish_tracks(msg)
-        det, arr, mk = detections_to_msgs(msg.header, xy, conf, moving)
+        det, arr, mk = detections_to_msgs(msg.header, xy, conf, moving, track_ids)
         self.pub_det.publish(det)
         self.pub_arr.publish(arr)
         if self.pub_rviz.get_num_connections():
