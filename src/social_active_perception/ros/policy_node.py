@@ -4,7 +4,11 @@ Each step: collect ``~aggregation_window`` s of perception (``scan_likely``, ``s
 LaserScans and ``detections`` DetectedPeople, transformed into ``map`` with tf at their stamps;
 with ``~leg_footprint`` also the raw ``scan``, whose per-beam median gives each person's outline for
 the tracked rule's footprint veto, perception/footprint.py) ->
-snapshot (:class:`perception.window.PerceptionWindow`) -> reward of the previous action (Eq 5.20)
+snapshot (:class:`perception.window.PerceptionWindow`, built with the experiments' window config:
+config/policy.yaml ``window``, ``policy.confirmation.load_window_config``, logged at start-up as
+``effective: window``; with ``merge: track`` a window's detections are merged per pipeline track id -
+DetectedPeople ``track_ids`` - first, the poses of a message without track ids by radius, said once)
+-> reward of the previous action (Eq 5.20)
 -> decide (cluster, score, choose: :class:`policy.DeterministicPolicy`) -> send the goal to
 ``move_base`` and wait for the outcome -> publish ``policy/decision`` and log the step.
 
@@ -48,7 +52,7 @@ import os
 import sys
 import threading
 import traceback
-from dataclasses import replace
+from dataclasses import asdict, replace
 from typing import Any, Callable, Dict, Optional
 
 import numpy as np
@@ -64,12 +68,15 @@ from social_active_perception.msg import DetectedPeople, PolicyDecision
 from social_active_perception.perception.footprint import footprint_json
 from social_active_perception.perception.window import PerceptionWindow, ranges_to_points
 from social_active_perception.policy import DeterministicPolicy, cluster_points, load_policy_config
+from social_active_perception.policy.confirmation import load_window_config
 from social_active_perception.policy.goal_safety import STOPPED, GoalGate, SafetyConfig, Verdict
 from social_active_perception.ros.grid_msgs import GridMsgError, grid_from_msg, pose2d_from_transform
 from social_active_perception.ros.laser import ScanError, scan_to_arrays
 from social_active_perception.ros.move_base_client import SUCCEEDED, MoveBaseClient
 from social_active_perception.ros.params import ParamReader, build_node
+from social_active_perception.ros.people_msgs import detections_from_msg
 from social_active_perception.ros.sim_msgs import quaternion_from_yaw
+from social_active_perception.ros.throttle import FaultLog
 
 POLICIES = ("deterministic", "learned", "dqn")
 SCENARIOS = ("DISCOVER", "DANGER")
@@ -191,7 +198,14 @@ class PolicyNode:
         safety["max_aborts"] = param(p, "max_aborts", defaults.max_aborts, "int")
         safety["require_map"] = param(p, "require_map", defaults.require_map, "bool")
         self.gate = GoalGate(SafetyConfig(**safety))  # ValueError naming the parameter
-        self.window = PerceptionWindow(point_resolution, 0.5, conf_thresh, min_support)
+        try:  # how a window's detections become its people: the experiments' config (config/policy.yaml window)
+            self.window_config = load_window_config()
+        except (ValueError, TypeError) as e:
+            raise ValueError("config/policy.yaml window: %s" % e) from None
+        self.window = PerceptionWindow(point_resolution, conf_thresh=conf_thresh, min_support=min_support,
+                                       **asdict(self.window_config))
+        self.faults = FaultLog(period=5.0, prefix=rospy.get_name() + ": ")
+        self._radius_fallback_logged = False
         try:
             config = load_policy_config(overrides={"preset": preset, "scenario": self.scenario})
         except (KeyError, ValueError) as e:
@@ -215,6 +229,7 @@ class PolicyNode:
             except OSError as e:
                 raise ValueError("~log_file %r cannot be opened for appending: %s" % (self.log_path, e.strerror or e)) from None
         self.client = None if self.dry_run else MoveBaseClient(action, server_timeout, result_timeout)
+        p.used["effective"] = {"window": asdict(self.window_config)}
         p.log(rospy.get_name())
 
         self.lock = threading.Lock()
@@ -288,25 +303,28 @@ class PolicyNode:
                 self.window.add_ranges(got[1], got[0].ranges, got[0].angles)
 
     def on_detections(self, msg: DetectedPeople) -> None:
+        """A scan's detections into the window, with the pipeline tracker's moving flags and track ids as
+        the experiments pass them (evaluation/episode.py ``perceive``): poses without ``track_ids`` (a
+        pipeline without tracker, a scan the tracker skipped) are merged by radius (said once)."""
         if not self.collecting:
             return
-        if len(msg.poses) != len(msg.confidences):
-            rospy.logwarn_throttle(5.0, "%s: %d poses but %d confidences: dropped"
-                                   % (rospy.get_name(), len(msg.poses), len(msg.confidences)))
+        got, problems = detections_from_msg(msg)
+        for kind, text in problems:  # a bad field: the message (or that field) is dropped, the node goes on
+            self.faults.warn(kind, text)
+        if got is None:
             return
+        if got.track_ids is None and len(got.conf) and self.window_config.merge == "track" \
+                and not self._radius_fallback_logged:
+            self._radius_fallback_logged = True
+            rospy.logwarn("%s: detections without track_ids (a pipeline without tracker, or a scan it did not "
+                          "track): the window merges them by radius (merge_radius %.2f m), not per track as "
+                          "config/policy.yaml window merge: track; said once"
+                          % (rospy.get_name(), self.window_config.merge_radius))
         pose = self.laser_pose(msg.header.frame_id, msg.header.stamp)
         if pose is None:
             return
-        xy = np.array([[q.position.x, q.position.y] for q in msg.poses], dtype=float).reshape(-1, 2)
-        # the tracker's moving flag per pose (`bool[] moving`, pipelines with a tracker); absent or empty = unknown
-        moving = list(getattr(msg, "moving", None) or [])
-        if moving and len(moving) != len(msg.poses):
-            rospy.logwarn_throttle(5.0, "%s: %d poses but %d moving flags: flags ignored"
-                                   % (rospy.get_name(), len(msg.poses), len(moving)))
-            moving = []
         with self.lock:
-            self.window.add_detections(pose, xy, np.asarray(msg.confidences, dtype=float),
-                                       np.asarray(moving, dtype=bool) if moving else None)
+            self.window.add_detections(pose, got.xy, got.conf, got.moving, got.track_ids)
 
     def on_map(self, msg: OccupancyGridMsg) -> None:
         try:
