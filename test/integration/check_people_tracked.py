@@ -12,9 +12,12 @@ published here, and the labels are moved into ``odom`` with it.
 Checked: messages arrive in ``odom`` with the scans' stamps; positions, velocities finite, confidences
 in [0, 1] and >= the node's ``tracked_min_confidence`` (its ``conf_thresh``); a track within
 ``NEAR`` m of a labelled leg in most labelled scans, and that track keeps its id from message to
-message; markers in ``odom``. Then scans in a frame without tf: ``detections`` keep coming, nothing goes
-to ``people_tracked``, one throttled warning. The geometric node (no tracker) advertises no
-``people_tracked``.
+message; markers in ``odom``. ``detections`` (DetectedPeople) carry one ``track_ids`` entry per pose
+(issue 17, one pipeline: what the policy's window merges by): the detection at the labelled person has a
+track id in most scans, keeps it from scan to scan and it is the id of that person's ``people_tracked``
+track. Then scans in a frame without tf: ``detections`` keep coming, nothing goes to ``people_tracked``,
+one throttled warning. The geometric node (no tracker) advertises no ``people_tracked`` and publishes
+empty ``track_ids`` / ``moving``.
 """
 from __future__ import annotations
 
@@ -72,6 +75,17 @@ def read_labels(path: str):
     return dict(zip(stamps, legs))
 
 
+def nearest_id(xy, ids, legs):
+    """The id of the point of ``xy`` (K, 2) nearest a labelled leg (``legs`` (L, 2), same frame) when within
+    NEAR and the id is a track's (>= 0), else None."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if not len(xy) or not len(legs):
+        return None
+    d = np.min(np.hypot(xy[:, None, 0] - legs[None, :, 0], xy[:, None, 1] - legs[None, :, 1]), axis=1)
+    i = int(np.argmin(d))
+    return int(ids[i]) if d[i] <= NEAR and int(ids[i]) >= 0 else None
+
+
 class Collector:
     """Every message of one topic, in arrival order."""
 
@@ -117,10 +131,12 @@ class TestPeopleTracked(unittest.TestCase):
         cls.tracked = Collector(NS + "/people_tracked", TrackedPeople)
         cls.markers = Collector(NS + "/people_tracked_rviz", MarkerArray)
         cls.detections = Collector(NS + "/detections", DetectedPeople)
+        cls.plain_detections = Collector("/plain/detections", DetectedPeople)
         cls.scan_pub = rospy.Publisher("/training_scan", LaserScan, queue_size=5)
         deadline = time.time() + 45.0  # the node loads torch and the checkpoint
         while time.time() < deadline and not (cls.scan_pub.get_num_connections() >= 2
-                                              and cls.tracked.sub.get_num_connections()):
+                                              and cls.tracked.sub.get_num_connections()
+                                              and cls.plain_detections.sub.get_num_connections()):
             time.sleep(0.1)
         assert cls.tracked.sub.get_num_connections(), "%s/people_tracked has no publisher" % NS
         assert cls.scan_pub.get_num_connections() >= 2, "the nodes did not subscribe to /training_scan"
@@ -148,33 +164,54 @@ class TestPeopleTracked(unittest.TestCase):
         self.assertEqual(stamps, sorted(stamps), "messages out of order")
 
     def _near_track_ids(self):
-        """Per message with labels: the id of the track nearest a labelled leg when within NEAR, else None."""
-        out = []
+        """{stamp: id of the track nearest a labelled leg when within NEAR, else None} per message with labels."""
+        out = {}
         for m in self.msgs:
             legs = self.labels[stamp_key(m.header.stamp)]
-            if not len(legs):
-                continue
-            legs_odom = laser_to_map(legs, POSE)
-            best, best_d = None, NEAR
-            for p in m.people:
-                d = float(np.min(np.hypot(legs_odom[:, 0] - p.pose.position.x, legs_odom[:, 1] - p.pose.position.y)))
-                if d <= best_d:
-                    best, best_d = p.id, d
-            out.append(best)
+            if len(legs):
+                out[stamp_key(m.header.stamp)] = nearest_id([[p.pose.position.x, p.pose.position.y] for p in m.people],
+                                                             [p.id for p in m.people], laser_to_map(legs, POSE))
         return out
 
-    def test_2_a_track_sits_at_the_labelled_person_and_keeps_its_id(self):
-        near = self._near_track_ids()
-        print("people_tracked: %d messages, near-person track ids %s" % (len(self.msgs), near), file=sys.stderr)
-        self.assertGreaterEqual(len(near), 10, "labelled messages: %d" % len(near))
+    def assert_found_and_kept(self, near, what):
+        """The person has an id in >= 60 % of the labelled messages and keeps it in >= 80 % of consecutive pairs."""
+        self.assertGreaterEqual(len(near), 10, "labelled %s messages: %d" % (what, len(near)))
         found = [i for i in near if i is not None]
-        self.assertGreaterEqual(len(found), 0.6 * len(near), "track at the person in %d of %d: %s"
-                                % (len(found), len(near), near))
+        self.assertGreaterEqual(len(found), 0.6 * len(near), "%s at the person in %d of %d: %s"
+                                % (what, len(found), len(near), near))
         pairs = [(a, b) for a, b in zip(near[:-1], near[1:]) if a is not None and b is not None]
         same = sum(a == b for a, b in pairs)
         self.assertGreaterEqual(len(pairs), 5, near)
-        self.assertGreaterEqual(same, 0.8 * len(pairs), "id kept in %d of %d consecutive pairs: %s"
-                                % (same, len(pairs), near))
+        self.assertGreaterEqual(same, 0.8 * len(pairs), "%s id kept in %d of %d consecutive pairs: %s"
+                                % (what, same, len(pairs), near))
+
+    def test_2_a_track_sits_at_the_labelled_person_and_keeps_its_id(self):
+        near = [v for _, v in sorted(self._near_track_ids().items())]
+        print("people_tracked: %d messages, near-person track ids %s" % (len(self.msgs), near), file=sys.stderr)
+        self.assert_found_and_kept(near, "track")
+
+    def test_2b_detections_carry_the_track_ids_of_people_tracked(self):
+        dets = [m for m in self.detections.get() if stamp_key(m.header.stamp) in self.labels]
+        self.assertGreaterEqual(len(dets), 10, "detections of the bag's scans: %d" % len(dets))
+        for m in dets:  # every bag scan has the fixed-frame pose: the tracker ran on each
+            self.assertEqual(len(m.track_ids), len(m.poses), m.track_ids)
+            self.assertEqual(len(m.moving), len(m.poses))
+            self.assertTrue(all(i >= -1 for i in m.track_ids), m.track_ids)
+        near = {}
+        for m in dets:
+            legs = self.labels[stamp_key(m.header.stamp)]
+            if len(legs):
+                near[stamp_key(m.header.stamp)] = nearest_id([[q.position.x, q.position.y] for q in m.poses],
+                                                             m.track_ids, legs)
+        ids = [v for _, v in sorted(near.items())]
+        print("detections: %d messages, near-person track ids %s" % (len(dets), ids), file=sys.stderr)
+        self.assert_found_and_kept(ids, "detection")
+        tracked = self._near_track_ids()
+        both = [(near[k], tracked[k]) for k in near if k in tracked and near[k] is not None and tracked[k] is not None]
+        self.assertGreaterEqual(len(both), 5, both)
+        agree = sum(a == b for a, b in both)
+        self.assertGreaterEqual(agree, 0.8 * len(both), "detection id == people_tracked id in %d of %d scans: %s"
+                                % (agree, len(both), both))
 
     def test_3_markers_in_the_fixed_frame(self):
         got = self.markers.wait(lambda m: len(m.markers) > 3, timeout=5.0)
@@ -206,6 +243,10 @@ class TestPeopleTracked(unittest.TestCase):
         topics = dict(rospy.get_published_topics())
         self.assertNotIn("/plain/people_tracked", topics)
         self.assertIn("/plain/detections", topics)  # the node runs (its start-up line says "has no tracker")
+        plain = [m for m in self.plain_detections.get() if stamp_key(m.header.stamp) in self.labels]
+        self.assertGreaterEqual(len(plain), 10, "geometric detections of the bag's scans: %d" % len(plain))
+        self.assertTrue(any(m.poses for m in plain), "the geometric pipeline detected nobody")
+        self.assertTrue(all(len(m.track_ids) == 0 and len(m.moving) == 0 for m in plain), "track ids without a tracker")
 
 
 if __name__ == "__main__":
