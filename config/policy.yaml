@@ -161,7 +161,7 @@ confirmation:
   moving_speed: 1.5           # m/s, a moving detection joins a track moving when last seen within gate + this x dt
 
 # How a perception window's detections become its people (perception/window.py WindowConfig; read by
-# run_experiments for the in-process runs; policy_node merges by radius: DetectedPeople carries no track ids).
+# run_experiments for the in-process runs and by policy_node, which merges by DetectedPeople.track_ids).
 # Beyond the thesis; chosen on the generated tune range (docs/RESULTS.md "Experiments: tune range", variants and
 # attribution tables): the radius merge cuts a walker (~1.3 m per 1 s window) into two or three people, and the
 # mean of a walker's detections lies behind it - most false people of the tracked rule were these.
