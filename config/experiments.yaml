@@ -4,6 +4,6 @@
 # robot's launch files take the same values (README "Experiments and results"). The other presets and
 # pipelines stay documented experiments (docs/RESULTS.md "Experiments: tune range" presets table).
 recommended:
-  pipeline: drow3_fused          # perception pipeline (config/perception.yaml): the network + tracker + map prior at 0.75, chosen on the tune range in the closed loop (docs/RESULTS.md "Experiments: tune range" vs "... pipeline recommended"): it confirmed more people with fewer false ones than `recommended` (geometric fusion, 0.80), whose per-scan choice was made on the detection tune sets
+  pipeline: recommended          # perception pipeline (config/perception.yaml): the same default the robot runs (its entry says how it was chosen)
   policy_preset: social_confirm_auto  # config/policy.yaml preset
   confirmation: {}               # overrides of config/policy.yaml `confirmation` (empty: that block as it is, walker rule included)

@@ -5,7 +5,7 @@
 # A pipeline = `defaults` below, then the keys of its entry under `pipelines` (nested keys merge).
 # Besides these names, `hybrid_<preset>`, `gated_<preset>`, `veto_<preset>` and `template_<preset>` are
 # built for any leg classifier preset (thesis | adaptive | denoised | approach), see pipeline.py.
-default: recommended         # the pipeline the nodes and commands use when none is named (issue 15: chosen on the tune sets, docs/RESULTS.md)
+default: recommended         # the pipeline the nodes, the experiments and the offline commands use when none is named (chosen on the tune sets, see its entry)
 defaults:
   classifier: denoised       # leg classifier preset (leg_classifier.PRESETS): LIKELY / UNDEFINED points, fusion, hybrid input
   conf_thresh: 0.35          # thesis: published people need this confidence
@@ -37,14 +37,20 @@ defaults:
   tracker:
     enabled: false           # multi-person tracker in the fixed frame (perception/tracker.py)
 pipelines:
-  recommended:                # issue 15's choice (tune sets only): the real-data network fused with the geometric floor, confidences fused with the tracker's
+  recommended:                # THE one default (robot, experiments, offline tools): network + tracker + map prior, chosen on the tune sets by the rule of docs/RESULTS.md "Experiments: tune range, configurations compared"
     detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}   # DROW3 x0.125 s4, real composites + generated rooms, 5000 + 2000 steps (models/README.md)
-    fusion: {kind: geometric, weight: 0.3}  # union with the geometric floor, 0.3 x its confidence (weight chosen on the real tune composites, near and far)
-    tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags)
+    tracker: {enabled: true}  # tracker in the fixed frame (people_tracked, moving flags, track ids for the policy's window)
     map_prior: {enabled: true}  # detections on the map's occupied cells lose confidence (no map / no localisation: off)
     output: fused             # per-scan detections, confidence = mean of the detector's and the track's
-    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md)
-  drow3_fused:                # the recommended pipeline before the geometric fusion and the 2000 more steps (network + tracker + map prior): the experiments' choice (config/experiments.yaml)
+    conf_thresh: 0.75         # chosen by tools/choose_threshold.py on the tune sets (docs/RESULTS.md "Threshold choice")
+  drow3_geofused:             # recommended + union with the geometric floor: best on the real tune composites, but 0.28 false people per run in the closed loop on the tune range (goal 0.1)
+    detector: {checkpoint: models/drow3_real_w0125_s4_ft2k.safetensors}
+    fusion: {kind: geometric, weight: 0.3}  # weight chosen on the real tune composites, near and far
+    tracker: {enabled: true}
+    map_prior: {enabled: true}
+    output: fused
+    conf_thresh: 0.75
+  drow3_fused:                # recommended with the network before the 2000 more steps (drow3_real_w0125_s4): the experiments' pipeline before the one default
     detector: {checkpoint: models/drow3_real_w0125_s4.safetensors}
     tracker: {enabled: true}
     map_prior: {enabled: true}

@@ -5,8 +5,9 @@ others documented experiments grouped in one table), as a docs/RESULTS.md sectio
     python tools/compare_configs.py 'drow3_fused=runs/experiments/tune_fix' 'recommended=runs/experiments/tune_rec2' \
         --section 'Experiments: tune range, configurations compared'
 
-Each argument is ``LABEL=FOLDER`` of a ``run_experiments --out`` folder (results.jsonl + summary.json); the first
-is the reference of the paired column. The detection tune column comes from docs/results/detection.json
+Each argument is ``LABEL=FOLDER[@PIPELINE]`` of a ``run_experiments --out`` folder (results.jsonl + summary.json);
+the first is the reference of the paired column. ``@PIPELINE``: the name the campaign's pipeline has in
+config/perception.yaml now, when it was renamed after the campaign ran (default: the name in summary.json). The detection tune column comes from docs/results/detection.json
 (``evaluate_detector``'s tune sets) when the campaign's pipeline is among its rows.
 """
 from __future__ import annotations
@@ -36,7 +37,7 @@ def tune_aps(path: str) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("campaigns", nargs="+", metavar="LABEL=FOLDER")
+    ap.add_argument("campaigns", nargs="+", metavar="LABEL=FOLDER[@PIPELINE]")
     ap.add_argument("--section", default="Experiments: tune range, configurations compared")
     ap.add_argument("--results-md", default=os.path.join(ROOT, "docs", "RESULTS.md"), help="'' = print only")
     ap.add_argument("--detection-json", default=os.path.join(ROOT, "docs", "results", "detection.json"))
@@ -44,17 +45,19 @@ def main(argv=None) -> int:
     campaigns, pipelines, notes = [], {}, []
     for spec in args.campaigns:
         label, sep, folder = spec.partition("=")
+        folder, _, renamed = folder.partition("@")
         if not sep or not os.path.isfile(os.path.join(folder, "results.jsonl")):
-            print("compare_configs: %r is not LABEL=FOLDER with FOLDER/results.jsonl" % spec, file=sys.stderr)
+            print("compare_configs: %r is not LABEL=FOLDER[@PIPELINE] with FOLDER/results.jsonl" % spec, file=sys.stderr)
             return 2
         try:
             with open(os.path.join(folder, "summary.json"), encoding="utf-8") as f:
                 opts = json.load(f).get("options", {})
         except (OSError, ValueError):
             opts = {}
-        pipelines[label] = str(opts.get("pipeline") or "")
-        notes.append("%s: `%s`, preset %s, threshold %s" % (label, os.path.relpath(folder, ROOT),
-                                                             opts.get("policy_preset"), opts.get("conf_thresh")))
+        pipelines[label] = renamed or str(opts.get("pipeline") or "")
+        notes.append("%s: `%s`%s, preset %s, threshold %s" % (
+            label, os.path.relpath(folder, ROOT), " (ran as `%s`)" % opts.get("pipeline") if renamed else "",
+            opts.get("policy_preset"), opts.get("conf_thresh")))
         campaigns.append((label, read_jsonl(os.path.join(folder, "results.jsonl"))))
     table = gen_report.configs_table(campaigns, tune_ap=tune_aps(args.detection_json), pipelines=pipelines)
     if not table:
