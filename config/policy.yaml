@@ -113,6 +113,7 @@ people_first_attempts: 2            # approaches per person before it is left to
 people_first_min_confidence: 0.7    # only detections this confident now (= confirmation median) are approached
 people_view_change: 0.785398163397  # rad (45 deg): preferred change of viewing direction for the approach
 people_pass_clearance: 0.0          # m, >0: the approach's goal must be reachable without passing a detected person this close (off: measured worse)
+people_need_sight: true             # re-viewing goals must see the person past the map's walls (line of sight on the map; off: the rings' nearest pose, even in the next room)
 people_first_mode: single           # single: approach one person; view: hop view_step to see most of them again; crowd: below
 crowd_size: 6                       # mode crowd: view with >= this many unconfirmed people detected, else ...
 single_scenarios: DANGER            # ... single in these scenarios (comma separated), the thesis' choice in the others

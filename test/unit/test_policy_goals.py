@@ -254,3 +254,17 @@ def test_reachable_avoiding_blocks_the_way_past_a_person_in_a_corridor():
     assert nav.reachable_avoiding(robot, np.zeros((0, 2)), person, 1.2).shape == (0,)
     # a disc partly off the map is clipped, not an error
     assert nav.reachable_avoiding(robot, far_side, np.array([[-0.5, 1.0], [9.0, 1.0]]), 1.2).tolist() == [True, True]
+
+
+def test_sight_is_blocked_by_map_walls_up_to_the_end_margin():
+    nav = NavigableMap(_room())  # pillar: x 3.8-4.2 m, y 2-4 m
+    got = nav.sight([[1.0, 3.0], [1.0, 1.0], [7.0, 3.0], [-1.0, 3.0]], [4.5, 3.0])
+    # through the pillar | diagonally into it (y 2.6 m at x 3.8 m) | from the other side | off the map
+    assert got.tolist() == [False, False, True, False]
+    assert nav.sight([[1.0, 1.0]], [7.0, 1.0]).tolist() == [True]
+    # the pillar ends 0.3 m before (4.5, 3): inside a 0.8 m end margin it does not count
+    assert nav.sight([[1.0, 3.0]], [4.5, 3.0], end_margin=0.8).tolist() == [True]
+    unknown = _room().data.copy()
+    unknown[20:40, 38:42] = -1  # the pillar never seen: unknown cells do not block a line of sight
+    assert NavigableMap(OccupancyGrid(unknown, 0.1, (0.0, 0.0))).sight([[1.0, 3.0]], [4.5, 3.0]).tolist() == [True]
+    assert nav.sight(np.zeros((0, 2)), [4.5, 3.0]).shape == (0,)

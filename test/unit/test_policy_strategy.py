@@ -155,3 +155,30 @@ def test_people_first_strategy_alone_tracks_and_proposes():
     assert s.tracker.last_assignment.size == 0 and len(s.tracker.tracks) == 1
     s.reset()
     assert not s.tracker.tracks
+
+
+def _partitioned_room():
+    """10 x 6 m room (0.1 m cells) split by a wall at x = 5 m with a door at y 4.5-6 m."""
+    from social_active_perception.navigation.grid import NavigableMap, OccupancyGrid
+
+    data = np.zeros((60, 100), dtype=np.int8)
+    data[0, :] = data[-1, :] = 100
+    data[:, 0] = data[:, -1] = 100
+    data[:45, 49:51] = 100
+    return NavigableMap(OccupancyGrid(data, 0.1, (0.0, 0.0)))
+
+
+@pytest.mark.parametrize("need_sight", [True, False])
+def test_people_first_re_views_from_where_the_map_lets_it_see(need_sight):
+    # the person stands 1.5 m behind the partition: the nearest ring pose (no preferred change of the viewing
+    # direction here) is on the robot's side of the wall, 2.5 m from the person
+    nav = _partitioned_room()
+    robot, person = np.array([2.0, 2.0, 0.0]), np.array([6.5, 2.0])
+    cfg = replace(PRESETS["social_confirm"], scenario="DANGER", people_need_sight=need_sight, people_view_change=0.0)
+    s = PeopleFirstStrategy(cfg, ConfirmationConfig(rule="tracked"))
+    s.set_map(nav)
+    goal = s._new_viewpoint_goal(robot, person, np.zeros((0, 2)))
+    assert nav.is_free(goal[None, :2])[0] and nav.reachable(robot[:2], goal[None, :2])[0]
+    sees = bool(nav.sight(goal[None, :2], person)[0])
+    assert sees == need_sight
+    assert (goal[0] > 5.0) == need_sight  # with sight: in the person's room, reached through the door

@@ -171,6 +171,32 @@ class NavigableMap:
         r, c = int(rows[0]), int(cols[0])
         return int(self._nearest_free[0, r, c]), int(self._nearest_free[1, r, c])
 
+    def sight(self, from_xy, to_xy, end_margin: float = 0.3) -> np.ndarray:
+        """(N,) True where the straight segment from each ``from_xy`` (N, 2) point to ``to_xy`` (2,) (map, m)
+        crosses no occupied cell of the map (not inflated; unknown cells do not block), up to
+        ``end_margin`` m before ``to_xy`` (what stands right at the target, e.g. the furniture a person
+        is next to, does not hide it). Sampled every half cell; a point off the map sees nothing."""
+        a = np.asarray(from_xy, dtype=float).reshape(-1, 2)
+        b = np.asarray(to_xy, dtype=float).reshape(2)
+        out = np.zeros(len(a), dtype=bool)
+        if not len(a):
+            return out
+        occ = self.grid.occupied_mask(unknown_is_occupied=False)
+        d = b[None, :] - a
+        length = np.hypot(d[:, 0], d[:, 1])
+        n = int(np.ceil(length.max() / (0.5 * self.grid.resolution))) + 1
+        t = np.linspace(0.0, 1.0, max(n, 2))[None, :]
+        keep = t * length[:, None] <= np.maximum(length[:, None] - end_margin, 0.0)
+        pts = a[:, None, :] + t[..., None] * d[:, None, :]
+        rows, cols = self.grid.world_to_cell(pts.reshape(-1, 2))
+        inside = self.grid.in_bounds(rows, cols)
+        hit = np.zeros(rows.shape, dtype=bool)
+        hit[inside] = occ[rows[inside], cols[inside]]
+        hit = hit.reshape(pts.shape[:2]) & keep
+        start_in = inside.reshape(pts.shape[:2])[:, 0]
+        out[:] = start_in & ~hit.any(axis=1)
+        return out
+
     def reachable(self, robot_xy, xy) -> np.ndarray:
         """True where the point is free and connected to the robot through free (inflated) space."""
         return self._in_region(self.components, self.robot_component(robot_xy), xy)

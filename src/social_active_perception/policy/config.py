@@ -61,6 +61,7 @@ class PolicyConfig:
     people_first_min_confidence: float = 0.7
     people_view_change: float = 0.785398163397
     people_pass_clearance: float = 0.0
+    people_need_sight: bool = True
     people_first_mode: str = "single"
     crowd_size: int = 6
     single_scenarios: str = "DANGER"

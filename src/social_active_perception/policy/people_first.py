@@ -112,7 +112,7 @@ class PeopleFirstStrategy(Strategy):
         Candidates: ``n_angles`` poses on a circle of ``view_step`` around the robot, each facing the
         centroid of the detected, unconfirmed, not over-attempted people (confidence >=
         ``people_first_min_confidence``). A person counts as seen from a pose within ``view_range`` and
-        ``view_half_fov``. Each counted person's attempts go up by one. None when nobody qualifies or
+        ``view_half_fov`` and, with ``people_need_sight`` (and a map), with a clear line of sight on the map. Each counted person's attempts go up by one. None when nobody qualifies or
         no candidate sees anybody.
         """
         cfg = self.config
@@ -130,7 +130,11 @@ class PeopleFirstStrategy(Strategy):
         dx = targets[None, :, 0] - xy[:, None, 0]
         dy = targets[None, :, 1] - xy[:, None, 1]
         bearing = np.abs(goals_mod.wrap_angle(np.arctan2(dy, dx) - yaw[:, None]))
-        seen = ((np.hypot(dx, dy) <= cfg.view_range) & (bearing <= cfg.view_half_fov)).sum(axis=1)
+        in_view = (np.hypot(dx, dy) <= cfg.view_range) & (bearing <= cfg.view_half_fov)
+        if cfg.people_need_sight and self.nav is not None:  # a person behind a wall of the map is not seen
+            for j in range(len(targets)):
+                in_view[:, j] &= self.nav.sight(xy, targets[j])
+        seen = in_view.sum(axis=1)
         seen = np.where(ok, seen, -1)
         best = int(np.argmax(seen))
         if seen[best] <= 0:
@@ -149,6 +153,8 @@ class PeopleFirstStrategy(Strategy):
         the path follower stops in front of them); among them the nearest to the robot whose
         bearing from the target differs from the robot's by at least ``people_view_change`` rad
         (an occluder on the current line of sight is not in the way from there), else the nearest.
+        With ``people_need_sight`` (and a map), poses that see the target past the map's walls are
+        preferred (:meth:`NavigableMap.sight`).
         """
         cfg = self.config
         radii = cfg.people_approach_distance + cfg.ring_step * np.arange(max(cfg.n_rings, 1))
@@ -164,6 +170,12 @@ class PeopleFirstStrategy(Strategy):
                                                       cfg.people_pass_clearance)
             if social.any():
                 ok = social
+        if cfg.people_need_sight and self.nav is not None:
+            # prefer poses with a clear line of sight to the target on the map: a ring pose in the next
+            # room or behind a partition is near the person but does not see them
+            clear = ok & self.nav.sight(cand[:, :2], target)
+            if clear.any():
+                ok = clear
         now = np.arctan2(robot[1] - target[1], robot[0] - target[0])
         bearing = np.arctan2(cand[:, 1] - target[1], cand[:, 0] - target[0])
         change = np.abs(goals_mod.wrap_angle(bearing - now))
