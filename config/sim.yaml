@@ -204,7 +204,7 @@ social_force:
   robot_ttc_k: 1.5          # m^2/s^2 per unit mass (their fit)
   robot_ttc_tau0: 3.0       # s (their fit)
   robot_ttc_person_radius: 0.25 # m, the person's disc for the time to collision (shoulder half-width)
-  robot_ttc_max_force: 10.0 # m/s^2, cap for tau -> 0 (numerical safeguard, ours)
+  robot_ttc_max_force: 10.0 # m/s^2, cap for tau -> 0 and, away from the robot, within the radius sum (ours)
   speed_mean: 1.34          # m/s, desired speed ~ N(1.34, 0.26)
   speed_sigma: 0.26
   speed_min: 0.3            # clip of the desired speed draw

@@ -49,10 +49,15 @@ def test_power_law_force_worked_head_on():
     tau = (dist - rad) / u
     mag = 1.5 * math.exp(-tau / 3.0) / tau ** 2 * (2 / tau + 1 / 3.0) / u
     np.testing.assert_allclose(f, [[mag, 0.0]], rtol=1e-12)
-    # walking away, passing wide, or already overlapping: no force
+    # walking away, passing wide, or within R but moving apart: no force
     assert not robot_power_law_force(np.array([[dist, 0.0]]), np.array([[u, 0.0]]), np.zeros(2), np.zeros(2), rad).any()
     assert not robot_power_law_force(np.array([[dist, 1.0]]), np.array([[-u, 0.0]]), np.zeros(2), np.zeros(2), rad).any()
-    assert not robot_power_law_force(np.array([[0.3, 0.0]]), np.array([[-u, 0.0]]), np.zeros(2), np.zeros(2), rad).any()
+    assert not robot_power_law_force(np.array([[0.3, 0.4]]), np.array([[0.3, 0.4]]), np.zeros(2), np.zeros(2), rad).any()
+    # within R and still closing in: the cap, straight away from the robot (the force's limit at c -> 0+)
+    f_in = robot_power_law_force(np.array([[0.3, 0.4]]), np.array([[-u, 0.0]]), np.zeros(2), np.zeros(2), rad)
+    np.testing.assert_allclose(f_in, [[0.6 * PEDSIM.robot_ttc_max_force, 0.8 * PEDSIM.robot_ttc_max_force]])
+    edge = robot_power_law_force(np.array([[rad + 1e-7, 0.0]]), np.array([[-u, 0.0]]), np.zeros(2), np.zeros(2), rad)
+    np.testing.assert_allclose(edge, [[PEDSIM.robot_ttc_max_force, 0.0]], rtol=1e-9)
 
 
 def test_power_law_force_is_minus_the_energy_gradient():
@@ -106,6 +111,21 @@ def test_walker_swerves_around_a_stopped_robot(force):
     ev = sim.collision_events[0]
     assert ev.other == "person" and ev.other_id == 0 and ev.robot_speed == 0.0 and ev.other_speed > 1.0
     assert sim.collision_counts() == {"robot_object": 0, "robot_person": 0, "person_robot": 1}
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_power_law_walker_within_reach_of_the_robot_does_not_walk_into_it(side):
+    """Issue 17's robot->person contacts in the corridor: a walker 0.46 m from the robot's centre
+    (inside R = 0.525 m, e.g. overtaking it) heads across its front while the robot drives at 0.4 m/s.
+    Without the force inside R (it used to be 0 there) the walker walked into the robot at 0.4-0.6
+    m/s; with the capped push away no contact has the walker closing in at more than 0.2 m/s (what
+    is left are swinging legs touching as the walker turns away)."""
+    for seed in range(8):
+        w = world(people=[{"kind": "walking", "waypoints": [[0.1, -0.45 * side], [1.0, 0.8 * side]],
+                           "loop": False, "speed": 1.3}])
+        sim = Simulator(w, config(robot_social_force="power_law"), seed=seed)
+        drive(sim, 0.4, 3.0)
+        assert all(e.other_speed < 0.2 for e in sim.collision_events), (seed, sim.collision_events)
 
 
 def test_realistic_bodies_walker_with_suitcase_walks_into_the_robot():

@@ -19,7 +19,9 @@ The model follows libpedsim (``Ped::Tagent``, thesis 3.1.4 and Eq 2.5-2.17) with
   (their fit to crowd data), ``tau`` the time until the person's disc (``robot_ttc_person_radius``)
   would touch the robot's footprint on the current relative velocity; force ``-grad_x E``
   (:func:`robot_power_law_force`), capped at ``robot_ttc_max_force`` (a numerical safeguard of ours
-  for ``tau -> 0``). Only people on a collision course feel it;
+  for ``tau -> 0``; a person already within the radius sum and still closing in feels the cap
+  straight away from the robot, the force's limit at the edge). Only people on a collision course
+  feel it;
 * obstacle force from the closest point of the closest wall/obstacle,
   ``exp(-(d - r_agent) / sigma)`` with ``r_agent = 0.35 m``, ``sigma = 0.2 m``, factor 10;
 * group forces of Moussaid 2010 for walking groups: gaze (3.0), coherence (2.0), repulsion (1.0);
@@ -108,7 +110,11 @@ def robot_power_law_force(pos: np.ndarray, vel: np.ndarray, robot_pos: np.ndarra
     collision ``tau`` solves ``|x + tau v| = R``, i.e. ``tau = (b - sqrt(d)) / a`` with ``a = |v|^2``,
     ``b = -x.v``, ``c = |x|^2 - R^2``, ``d = b^2 - a c``; ``E = k exp(-tau / tau0) / tau^2`` and
     ``F = -dE/dtau grad_x tau = k exp(-tau/tau0) / tau^2 (2/tau + 1/tau0) (-v + (b v + a x)/sqrt(d)) / a``.
-    Zero when not on a collision course (``b <= 0`` or ``d <= 0``) or already overlapping (``c <= 0``).
+    Zero when not on a collision course (``b <= 0`` or ``d <= 0``). Already within ``R`` of the robot
+    (``c <= 0``) and still closing in (``b > 0``): the cap ``robot_ttc_max_force`` straight away from
+    the robot, ``x / |x|`` - the limit of the force as ``c -> 0+`` (``tau -> 0``, ``sqrt(d) -> b``), so
+    the force does not drop from the cap to zero as a person comes within ``R`` (e.g. turning round
+    at a waypoint beside the robot or cutting across its front: issue 17's robot->person contacts).
     """
     x = np.asarray(pos, dtype=float).reshape(-1, 2) - np.asarray(robot_pos, dtype=float).reshape(1, 2)
     v = np.asarray(vel, dtype=float).reshape(-1, 2) - np.asarray(robot_vel, dtype=float).reshape(1, 2)
@@ -117,6 +123,11 @@ def robot_power_law_force(pos: np.ndarray, vel: np.ndarray, robot_pos: np.ndarra
     c = (x * x).sum(axis=1) - radius * radius
     d = b * b - a * c
     out = np.zeros_like(x)
+    cap = params.robot_ttc_max_force
+    inside = (b > 0.0) & (c <= 0.0)
+    if inside.any():
+        xn = np.hypot(x[inside, 0], x[inside, 1])
+        out[inside] = cap * x[inside] / np.maximum(xn, 1e-9)[:, None]
     ok = (a > 1e-12) & (b > 0.0) & (c > 0.0) & (d > 0.0)
     if not ok.any():
         return out
@@ -128,7 +139,6 @@ def robot_power_law_force(pos: np.ndarray, vel: np.ndarray, robot_pos: np.ndarra
     coef = k * np.exp(-tau / tau0) / (tau * tau) * (2.0 / tau + 1.0 / tau0) / a
     f = coef[:, None] * (-v + (b[:, None] * v + a[:, None] * x) / sd[:, None])
     mag = np.hypot(f[:, 0], f[:, 1])
-    cap = params.robot_ttc_max_force
     f *= np.minimum(1.0, cap / np.maximum(mag, 1e-12))[:, None]
     out[ok] = f
     return out
