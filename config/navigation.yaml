@@ -52,6 +52,11 @@ controller:
   stuck_distance: 0.05          # m
   stuck_angle: 0.1              # rad
   timeout: 120.0                # s per goal (0 = none) -> ABORTED
+  # Slowing near people: scan points the map does not explain (people; planner/scan_obstacle_off_map)
+  # cap the forward speed at people_creep_speed + decel * c / people_speed, c = their clearance to the
+  # footprint, so the robot can brake to the creep speed before a person beside it steps into it.
+  people_speed: 1.0             # m/s a person may step towards the robot (0 = off: obstacle stop only)
+  people_creep_speed: 0.1       # m/s the robot may keep right beside a person
 
 limits:                         # TIAGo mobile_base_controller; enforced on every published command
   v_min: -0.2                   # m/s

@@ -284,3 +284,53 @@ def test_check_goal_ok_exactly_when_a_path_is_found(seed, fill):
     assert (status == OK) == plan.ok
     if status == OK:
         assert plan.status == OK
+
+
+# ------------------------------------------------------------------ slowing near people
+def step_in(people_speed, lateral, trigger, walk=1.0, t_max=40.0):
+    """A person stands ``lateral`` m beside the robot's straight path (a corridor's centre line) and
+    steps into it at ``walk`` m/s when the robot is ``trigger`` m short of them (closed loop, ideal
+    scan: the outlines of the legs). Returns the robot's speed towards the first contact of its
+    footprint with a leg (None: no contact) and the follower's last status."""
+    planner = GlobalPlanner(corridor(10.0, 4.0), PlannerConfig(replan_after=0.0))
+    execution = GoalExecution(planner, [8.0, 2.0, 0.0], FollowerConfig(people_speed=people_speed, timeout=t_max))
+    lim = VelocityLimiter(execution.limits)
+    pose = np.array([1.0, 2.0, 0.0])
+    assert execution.start(pose).ok
+    person = np.array([3.5, 2.0 + lateral])
+    t, cmd = 0.0, None
+    while t <= t_max:
+        if pose[0] >= person[0] - trigger:
+            person[1] = max(2.0, person[1] - walk * DT)
+        legs = np.array([person + [0.15, 0.0], person - [0.15, 0.0]])  # side by side, facing the path
+        outline = np.vstack([person_points(leg, legs=0.0, radius=0.065)[:24] for leg in legs])
+        cmd = execution.step(pose, t, lim.last, to_base(outline, pose))
+        if cmd.done:
+            break
+        v, w = lim.limit(cmd.v, cmd.w, DT)
+        pose = unicycle(pose, v, w, DT)
+        d = np.hypot(legs[:, 0] - pose[0], legs[:, 1] - pose[1])
+        if d.min() < 0.275 + 0.065:
+            n = (legs[int(np.argmin(d))] - pose[:2]) / d.min()
+            return float(v * (math.cos(pose[2]) * n[0] + math.sin(pose[2]) * n[1])), cmd.status
+        t += DT
+    return None, cmd.status
+
+
+@pytest.mark.parametrize("lateral", [0.6, 0.8, 1.0])
+def test_a_person_stepping_into_the_path_is_hit_without_slowing_near_people_and_not_with_it(lateral):
+    """The person steps in when the robot is 0.6 m short of them. Obstacle stop alone (people_speed
+    0): the robot passes them at cruise speed, brakes only once they are in its corridor and touches
+    a leg driving > 0.1 m/s towards it (robot-driven in the simulator's attribution). Slowing near
+    people: it is slow enough beside them to stop, so the footprint never moves into the leg faster
+    than the creep speed (no contact, or the person steps into the stopped robot)."""
+    hit, _ = step_in(0.0, lateral, 0.6)
+    assert hit is not None and hit > 0.1
+    hit, _ = step_in(1.0, lateral, 0.6)
+    assert hit is None or hit <= FollowerConfig().people_creep_speed
+
+
+def test_slowing_near_people_still_passes_a_person_who_stays_put():
+    """A person standing 0.8 m beside the path: the robot slows as it passes and reaches the goal."""
+    hit, status = step_in(1.0, 0.8, -np.inf)
+    assert hit is None and status == SUCCEEDED

@@ -23,6 +23,7 @@ from social_active_perception.navigation.follower import (
     VelocityLimits,
     obstacle_distance_ahead,
     obstacle_distance_along_arc,
+    people_speed_cap,
     wrap_angle,
 )
 from social_active_perception.navigation.grid import OccupancyGrid
@@ -177,6 +178,32 @@ def test_obstacle_distance_along_an_arc_analytic():
     assert obstacle_distance_along_arc(ahead, 0.0, 0.3) == pytest.approx(1.0 - 0.3)
     assert obstacle_distance_along_arc(mirrored, 1 / r, 0.3) == math.inf  # behind a left turn
     assert obstacle_distance_along_arc(np.empty((0, 2)), 1.0, 0.3) == math.inf
+
+
+def test_people_speed_cap_analytic():
+    """creep + decel * clearance / people_speed, clearance of the min_points-th nearest point to the
+    footprint disc in any direction (beside and behind too); overlap counts as 0; off / empty: inf."""
+    pts = np.array([[0.0, 0.675], [-0.5, -0.475], [1.0, 0.0], [np.nan, 0.0]])  # clearances 0.4, 0.415, 0.725
+    assert people_speed_cap(pts, 0.275, 1.0, 0.1, 0.6) == pytest.approx(0.1 + 0.6 * 0.4)
+    assert people_speed_cap(pts, 0.275, 2.0, 0.1, 0.6, min_points=2) == pytest.approx(
+        0.1 + 0.6 * (math.hypot(0.5, 0.475) - 0.275) / 2.0)
+    assert people_speed_cap(np.array([[0.2, 0.0]]), 0.275, 1.0, 0.05, 0.6) == pytest.approx(0.05)
+    assert people_speed_cap(pts, 0.275, 0.0, 0.1, 0.6) == math.inf
+    assert people_speed_cap(np.empty((0, 2)), 0.275, 1.0, 0.1, 0.6) == math.inf
+    assert people_speed_cap(pts[:1], 0.275, 1.0, 0.1, 0.6, min_points=2) == math.inf
+
+
+def test_a_person_beside_the_path_caps_the_speed_but_a_wall_does_not():
+    """The same point beside the corridor: as an obstacle it leaves the cruise speed; as a person
+    (``people``) it caps it at creep + a_max * decel_fraction * clearance / people_speed."""
+    cfg = FollowerConfig(obstacle_min_points=1)
+    beside = np.array([[0.3, 0.6]])  # outside the swept corridor (half width 0.295)
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], cfg)
+    assert f.step([0.0, 0.0, 0.0], 0.0, (0.5, 0.0), beside).v == pytest.approx(cfg.max_vel_x)
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]], [5.0, 0.0, 0.0], cfg)
+    cmd = f.step([0.0, 0.0, 0.0], 0.0, (0.5, 0.0), beside, people=beside)
+    assert cmd.status == ACTIVE
+    assert cmd.v == pytest.approx(0.1 + 0.6 * (math.hypot(0.3, 0.6) - 0.275) / 1.0)
 
 
 def test_obstacle_stop_triggers_and_releases():

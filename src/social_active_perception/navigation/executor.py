@@ -9,7 +9,9 @@ follower has been BLOCKED for ``PlannerConfig.replan_after`` s, :class:`GoalExec
 with the current scan points the map does not explain (``base_footprint`` -> ``map`` with the
 robot pose; :meth:`~social_active_perception.navigation.planner.GlobalPlanner.off_map`) as
 temporary obstacles (:meth:`~social_active_perception.navigation.planner.GlobalPlanner.plan_around`)
-and follows the new path; at most ``max_replans`` times per goal. Blocked by mapped obstacles
+and follows the new path; at most ``max_replans`` times per goal. Every step the scan points near the
+robot that the map does not explain are also the follower's ``people`` (slowing near people,
+:func:`~social_active_perception.navigation.follower.people_speed_cap`). Blocked by mapped obstacles
 only, or a replan that finds no path, leaves the follower waiting as before (it aborts after
 ``blocked_timeout``).
 """
@@ -66,12 +68,28 @@ class GoalExecution:
             self.follower = PathFollower(self.plan.path, self.goal, self.follower_config, self.limits)
         return self.plan
 
+    def _people(self, pose, obstacles) -> Optional[np.ndarray]:
+        """The scan points (``base_footprint``) close enough to cap the speed near people
+        (:func:`~social_active_perception.navigation.follower.people_speed_cap` cannot bind beyond
+        the clearance at which it allows ``max_vel_x``) that the map does not explain."""
+        fc = self.follower_config
+        if obstacles is None or fc.people_speed <= 0:
+            return None
+        pts = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        decel = self.limits.a_max * fc.decel_fraction
+        reach = fc.footprint_radius + max(fc.max_vel_x - fc.people_creep_speed, 0.0) * fc.people_speed / decel
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach]
+        if not len(pts):
+            return pts
+        return pts[self.planner.off_map_mask(base_to_map(pts, pose))]
+
     def step(self, pose, t: float, last_cmd=(0.0, 0.0), obstacles=None) -> FollowerCommand:
         """One control step (as :meth:`PathFollower.step`; ``obstacles`` in ``base_footprint``)."""
         if self.follower is None:
             raise RuntimeError("GoalExecution.step before a successful start()")
         self.new_path = None
-        cmd = self.follower.step(pose, t, last_cmd, obstacles)
+        cmd = self.follower.step(pose, t, last_cmd, obstacles, self._people(pose, obstacles))
         cfg = self.planner.config
         if (cmd.status == BLOCKED and obstacles is not None and cfg.replan_after > 0
                 and self.replans < cfg.max_replans and self.follower.blocked_for(t) >= cfg.replan_after):

@@ -21,6 +21,14 @@ takes. Times are seconds of whatever clock the caller uses (sim time in simulati
   place towards the look-ahead point if it is off the heading; blocked for longer than
   ``blocked_timeout`` -> ABORTED_BLOCKED. In-place rotations are never limited (the footprint is
   a circle).
+* Slowing near people (:func:`people_speed_cap`): scan points the map does not explain (people,
+  unmapped objects; the caller separates them, :class:`~social_active_perception.navigation.executor.GoalExecution`
+  does it with the map) cap the forward speed wherever they are, not only in the swept corridor: a
+  person ``c`` m from the footprint may step towards it at ``people_speed``, and the robot keeps a
+  speed it can brake to ``people_creep_speed`` before that person could cover ``c``, i.e.
+  ``v <= people_creep_speed + a_brake c / people_speed``. The obstacle stop alone plans for things
+  that stand still and starts braking only when one is in the corridor, too late for a walker who
+  steps in beside the robot (issue 17's robot->person contacts).
 * Stuck (moved less than ``stuck_distance`` and turned less than ``stuck_angle`` for
   ``stuck_timeout`` while not blocked) -> ABORTED_STUCK; total time over ``timeout`` (> 0) ->
   ABORTED_TIMEOUT.
@@ -158,6 +166,8 @@ class FollowerConfig:
     stuck_distance: float = 0.05
     stuck_angle: float = 0.1
     timeout: float = 0.0
+    people_speed: float = 1.0  # m/s a person beside the robot may step towards it (0 = no slowing near people)
+    people_creep_speed: float = 0.1  # m/s the robot may keep right beside a person
 
     def __post_init__(self) -> None:
         for name, v in self.__dict__.items():
@@ -199,6 +209,25 @@ def median_ranges(ranges, window: int) -> np.ndarray:
     if w <= 1 or len(r) < 2:
         return r.copy()
     return ndimage.median_filter(np.where(np.isnan(r), np.inf, r), size=w, mode="nearest")
+
+
+def people_speed_cap(points, radius: float, people_speed: float, creep_speed: float, decel: float,
+                     min_points: int = 1) -> float:
+    """Forward speed cap (m/s) near people: ``creep_speed + decel * c / people_speed``.
+
+    ``points`` (N, 2) in ``base_footprint``: returns of people / unmapped things (in any direction);
+    ``c`` = the ``min_points``-th smallest clearance ``|p| - radius`` to the footprint disc (0 when
+    overlapping). A person ``c`` m away who steps towards the robot at ``people_speed`` needs
+    ``c / people_speed`` s; braking at ``decel`` (m/s^2) the robot is down to ``creep_speed`` by then.
+    ``inf`` without such points or with ``people_speed`` 0 (off)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if people_speed <= 0 or not len(p):
+        return math.inf
+    p = p[np.isfinite(p).all(axis=1)]
+    c = _kth_smallest(np.hypot(p[:, 0], p[:, 1]) - radius, min_points)
+    if not math.isfinite(c):
+        return math.inf
+    return float(creep_speed + decel * max(c, 0.0) / people_speed)
 
 
 def _kth_smallest(v: np.ndarray, k: int) -> float:
@@ -371,9 +400,10 @@ class PathFollower:
         return math.copysign(mag, err)
 
     def step(self, pose, t: float, last_cmd: Tuple[float, float] = (0.0, 0.0),
-             obstacles=None) -> FollowerCommand:
+             obstacles=None, people=None) -> FollowerCommand:
         """One control step. ``pose`` [x, y, yaw] (map), ``t`` s, ``last_cmd`` the (v, w) sent last,
-        ``obstacles`` (N, 2) points in ``base_footprint`` or ``None`` (no obstacle stop)."""
+        ``obstacles`` (N, 2) points in ``base_footprint`` or ``None`` (no obstacle stop); ``people``
+        (M, 2) those of them the map does not explain (slowing near people) or ``None``."""
         cfg, lim = self.config, self.limits
         pose = np.asarray(pose, dtype=float).reshape(3)
         t = float(t)
@@ -429,6 +459,10 @@ class PathFollower:
                                                        int(cfg.obstacle_min_points))
                     room = free - cfg.stop_distance
                     v = min(v, math.sqrt(2.0 * lim.a_max * cfg.decel_fraction * room) if room > 0 else 0.0)
+                if people is not None:
+                    v = min(v, people_speed_cap(people, cfg.footprint_radius, cfg.people_speed,
+                                                cfg.people_creep_speed, lim.a_max * cfg.decel_fraction,
+                                                int(cfg.obstacle_min_points)))
                 w_cap = min(cfg.max_vel_theta, lim.w_max)
                 if abs(curv) * v > w_cap:
                     v = w_cap / abs(curv)

@@ -373,7 +373,15 @@ class GlobalPlanner:
         ``scan_obstacle_off_map`` m from every obstacle cell (people, objects not on the map)."""
         pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
         pts = pts[np.isfinite(pts).all(axis=1)]
-        return pts[self.nav.clearance(pts) > self.config.scan_obstacle_off_map]
+        return pts[self.off_map_mask(pts)]
+
+    def off_map_mask(self, points_xy) -> np.ndarray:
+        """(N,) bool: which finite ``map``-frame points :meth:`off_map` keeps."""
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        ok = np.isfinite(pts).all(axis=1)
+        out = np.zeros(len(pts), dtype=bool)
+        out[ok] = self.nav.clearance(pts[ok]) > self.config.scan_obstacle_off_map
+        return out
 
     def plan_around(self, start_xy, goal_xy, obstacles_xy) -> PlanResult:
         """Plan on the map plus temporary obstacles: ``obstacles_xy`` (N, 2) ``map``-frame points
