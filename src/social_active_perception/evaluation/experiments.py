@@ -613,16 +613,18 @@ def window_description(w: Optional[Dict[str, Any]]) -> str:
 
 def navigation_description() -> str:
     """The simulated navigation every run used (code defaults = config/navigation.yaml), as a sentence."""
-    from social_active_perception.navigation.follower import FollowerConfig
+    from social_active_perception.navigation.follower import TIAGO_LIMITS, FollowerConfig
     from social_active_perception.navigation.planner import PlannerConfig
 
     p, f = PlannerConfig(), FollowerConfig()
     return (" Navigation (navigation/executor.py, as `nav_server_node`): A* on the map inflated by %.2f m; the obstacle "
             "stop sweeps a %.3f m disc over the %d-beam median of the scan; after %.1f s blocked, up to %d replans "
-            "with the scan points off the map (people) as %.2f m obstacles; goals >= %.2f m from map obstacles "
-            "(config/policy.yaml `goal_clearance`)."
+            "with the scan points off the map (people) as %.2f m obstacles; near scan points off the map the forward "
+            "speed is capped at %.2f m/s + %.2f m/s^2 x clearance / %.1f m/s (it can brake before a person beside it "
+            "steps in); goals >= %.2f m from map obstacles (config/policy.yaml `goal_clearance`)."
             % (p.robot_radius, f.footprint_radius + f.side_margin, int(f.scan_median_window), p.replan_after,
-               p.max_replans, p.scan_obstacle_radius, _policy_goal_clearance()))
+               p.max_replans, p.scan_obstacle_radius, f.people_creep_speed, TIAGO_LIMITS.a_max * f.decel_fraction,
+               f.people_speed, _policy_goal_clearance()))
 
 
 def _policy_goal_clearance() -> float:
