@@ -41,6 +41,7 @@ def main(argv=None) -> int:
     ap.add_argument("--section", default="Experiments: tune range, configurations compared")
     ap.add_argument("--results-md", default=os.path.join(ROOT, "docs", "RESULTS.md"), help="'' = print only")
     ap.add_argument("--detection-json", default=os.path.join(ROOT, "docs", "results", "detection.json"))
+    ap.add_argument("--note", default="", help="a paragraph after the table (e.g. the rule the choice followed)")
     args = ap.parse_args(argv)
     campaigns, pipelines, notes = [], {}, []
     for spec in args.campaigns:
@@ -64,8 +65,8 @@ def main(argv=None) -> int:
         print("compare_configs: the first campaign has no generated-world runs of the default policy", file=sys.stderr)
         return 2
     gen = gen_report.summarize_gen([r for r in campaigns[0][1] if r.get("policy") == "deterministic"])
-    cmd = "python tools/compare_configs.py %s --section '%s'" % (
-        " ".join("'%s'" % s for s in args.campaigns), args.section)
+    cmd = "python tools/compare_configs.py %s --section '%s'%s" % (
+        " ".join("'%s'" % s for s in args.campaigns), args.section, " --note ..." if args.note else "")
     body = ["## " + args.section, "",
             "Written by `%s` (%s): whole configurations (perception pipeline + policy preset + tracked rule) in the "
             "closed loop on the same generated worlds, %s, DANGER and DISCOVER pooled, the deterministic policy "
@@ -76,6 +77,8 @@ def main(argv=None) -> int:
             "Campaigns: %s." % (cmd, time.strftime("%Y-%m-%d"), gen_report.split_label(gen) if gen else "-",
                                  "; ".join(notes)), ""]
     body += table
+    if args.note:
+        body += [args.note, ""]
     text = "\n".join(body)
     print(text)
     if args.results_md:
