@@ -20,7 +20,7 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), 
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 from social_active_perception.evaluation import attribution, gen_report  # noqa: E402
-from social_active_perception.io_utils import read_jsonl, write_markdown_section  # noqa: E402
+from social_active_perception.io_utils import publish_results_section, read_jsonl  # noqa: E402
 from social_active_perception.sim.world import load_world  # noqa: E402
 
 STEPS = (
@@ -64,10 +64,7 @@ def main(argv=None) -> int:
                 cmd, time.strftime("%Y-%m-%d"), len(records), label, opts.get("pipeline"), opts["policy_preset"],
                 float(opts["confirmation"]["min_footprint_share"]), window.get("merge")), ""]
     body += attribution.cumulative_markdown(rows)
-    text = "\n".join(body)
-    print(text)
-    if args.results_md:
-        write_markdown_section(args.results_md, "## " + args.section, text, "# Results\n")
+    publish_results_section(args.results_md, "## " + args.section, body)
     return 0
 
 

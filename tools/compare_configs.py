@@ -22,7 +22,7 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), 
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 from social_active_perception.evaluation import gen_report  # noqa: E402
-from social_active_perception.io_utils import read_jsonl, write_markdown_section  # noqa: E402
+from social_active_perception.io_utils import publish_results_section, read_jsonl  # noqa: E402
 
 
 def tune_aps(path: str) -> dict:
@@ -79,10 +79,7 @@ def main(argv=None) -> int:
     body += table
     if args.note:
         body += [args.note, ""]
-    text = "\n".join(body)
-    print(text)
-    if args.results_md:
-        write_markdown_section(args.results_md, "## " + args.section, text, "# Results\n")
+    publish_results_section(args.results_md, "## " + args.section, body)
     return 0
 
 

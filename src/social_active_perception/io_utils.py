@@ -131,6 +131,16 @@ def write_markdown_section(path: str, title: str, body: str, header: str = "") -
     return new
 
 
+def publish_results_section(results_md: str, title: str, lines: List[str]) -> str:
+    """Print a docs/RESULTS.md section (``lines``, its first line the ``## `` title) and write it into
+    ``results_md`` (``''``: print only); returns the text. What the report tools end with."""
+    text = "\n".join(lines)
+    print(text)
+    if results_md:
+        write_markdown_section(results_md, title, text, "# Results\n")
+    return text
+
+
 BENCHMARKS_HEADER = "# Benchmarks\n\nEach section is written by its benchmark script; numbers are measured, never typed.\n"
 """First lines of docs/BENCHMARKS.md when a benchmark creates it."""
 
