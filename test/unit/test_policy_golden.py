@@ -93,8 +93,11 @@ def test_golden_config_dicts_rebuild_the_same_configs():
     from social_active_perception.policy.confirmation import ConfirmationConfig
 
     r = REPLAY[0]
-    cfg = PolicyConfig(**r["policy_config"])
-    assert cfg.to_dict() == r["policy_config"]
+    cfg = PolicyConfig(**r["policy_config"]).to_dict()
+    assert {k: cfg[k] for k in r["policy_config"]} == r["policy_config"]
+    # policy keys added after the recording take the code's defaults: the sight rule of people_first's
+    # re-viewing goals (the recorded episodes replay unchanged with it, test above)
+    assert {k: v for k, v in cfg.items() if k not in r["policy_config"]} == {"people_need_sight": True}
     conf = ConfirmationConfig(**r["confirmation"]).to_dict()
     assert {k: conf[k] for k in r["confirmation"]} == r["confirmation"]
     # keys added after the recording take the code's defaults: the walker path (min_moving_windows) acts only on
