@@ -95,12 +95,15 @@ def test_golden_config_dicts_rebuild_the_same_configs():
     r = REPLAY[0]
     cfg = PolicyConfig(**r["policy_config"]).to_dict()
     assert {k: cfg[k] for k in r["policy_config"]} == r["policy_config"]
-    # policy keys added after the recording take the code's defaults: the sight rule of people_first's
-    # re-viewing goals (the recorded episodes replay unchanged with it, test above)
-    assert {k: v for k, v in cfg.items() if k not in r["policy_config"]} == {"people_need_sight": True}
+    # policy keys added after the recording (none since the last --write) take the code's defaults
+    defaults = {k: f.default for k, f in PolicyConfig.__dataclass_fields__.items()}
+    assert all(v == defaults[k] for k, v in cfg.items() if k not in r["policy_config"])
+    assert r["policy_config"]["people_need_sight"] is True  # recorded with the sight rule of people_first
     conf = ConfirmationConfig(**r["confirmation"]).to_dict()
     assert {k: conf[k] for k in r["confirmation"]} == r["confirmation"]
-    # keys added after the recording take the code's defaults: the walker path (min_moving_windows) acts only on
-    # the perception tracker's moving flags, which the recordings (pipelines without a tracker) do not have
-    assert {k: v for k, v in conf.items() if k not in r["confirmation"]} == {"min_moving_windows": 2,
-                                                                             "moving_speed": 1.5}
+    # confirmation keys added after a recording would take the code's defaults (none since the last --write);
+    # the walker path (min_moving_windows) acts only on the perception tracker's moving flags, which the
+    # recordings (pipelines without a tracker) do not have
+    conf_defaults = {k: f.default for k, f in ConfirmationConfig.__dataclass_fields__.items()}
+    assert all(v == conf_defaults[k] for k, v in conf.items() if k not in r["confirmation"])
+    assert r["confirmation"]["min_moving_windows"] == 2
