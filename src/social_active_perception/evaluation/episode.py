@@ -506,10 +506,7 @@ def run_episode(cfg: EpisodeConfig, pipeline: PerceptionPipeline, policy: Policy
     pipeline.reset()
     pipeline.set_map(grid)
     wcfg = cfg.window or WindowConfig()
-    window = PerceptionWindow(cfg.point_resolution, wcfg.merge_radius, cfg.conf_thresh, cfg.min_support,
-                              merge=wcfg.merge, moving_position=wcfg.moving_position,
-                              moving_spread=wcfg.moving_spread, flag_spread=wcfg.flag_spread,
-                              chain_radius=wcfg.chain_radius)
+    window = PerceptionWindow.from_config(wcfg, cfg.point_resolution, cfg.conf_thresh, cfg.min_support)
     truth0 = sim.people()
     n_true = len(truth0)
     walking = [int(i) for i, k in zip(truth0.ids, truth0.kinds) if k == "walking"]

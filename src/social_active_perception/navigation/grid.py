@@ -109,12 +109,14 @@ class NavigableMap:
     components: np.ndarray = field(init=False, repr=False)
     _nearest_free: np.ndarray = field(init=False, repr=False)
     _clearance: np.ndarray = field(init=False, repr=False)
+    _sight_blocked: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.connectivity not in (4, 8):
             raise ValueError("connectivity must be 4 or 8, got %r" % (self.connectivity,))
         occ = self.grid.occupied_mask(unknown_is_occupied=self.unknown_is_occupied)
         self.blocked = inflate(occ, self.robot_radius, self.grid.resolution)
+        self._sight_blocked = self.grid.occupied_mask(unknown_is_occupied=False)  # what hides a person (sight)
         self._clearance = (ndimage.distance_transform_edt(~occ) * self.grid.resolution if occ.any()
                            else np.full(occ.shape, np.inf))
         self.components = self._label_free(self.blocked)
@@ -178,10 +180,8 @@ class NavigableMap:
         is next to, does not hide it). Sampled every half cell; a point off the map sees nothing."""
         a = np.asarray(from_xy, dtype=float).reshape(-1, 2)
         b = np.asarray(to_xy, dtype=float).reshape(2)
-        out = np.zeros(len(a), dtype=bool)
         if not len(a):
-            return out
-        occ = self.grid.occupied_mask(unknown_is_occupied=False)
+            return np.zeros(0, dtype=bool)
         d = b[None, :] - a
         length = np.hypot(d[:, 0], d[:, 1])
         n = int(np.ceil(length.max() / (0.5 * self.grid.resolution))) + 1
@@ -191,11 +191,9 @@ class NavigableMap:
         rows, cols = self.grid.world_to_cell(pts.reshape(-1, 2))
         inside = self.grid.in_bounds(rows, cols)
         hit = np.zeros(rows.shape, dtype=bool)
-        hit[inside] = occ[rows[inside], cols[inside]]
+        hit[inside] = self._sight_blocked[rows[inside], cols[inside]]
         hit = hit.reshape(pts.shape[:2]) & keep
-        start_in = inside.reshape(pts.shape[:2])[:, 0]
-        out[:] = start_in & ~hit.any(axis=1)
-        return out
+        return inside.reshape(pts.shape[:2])[:, 0] & ~hit.any(axis=1)
 
     def reachable(self, robot_xy, xy) -> np.ndarray:
         """True where the point is free and connected to the robot through free (inflated) space."""

@@ -24,7 +24,7 @@ Shared by ``policy_node`` (ROS) and the in-process episode runner, so both see t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, List, Mapping, Optional
 
 import numpy as np
@@ -345,6 +345,14 @@ class PerceptionWindow:
         self.footprint_config = footprint or FootprintConfig()
         self.clear()
 
+
+    @classmethod
+    def from_config(cls, config: WindowConfig, point_resolution: float = 0.15, conf_thresh: float = 0.35,
+                    min_support: int = 1, footprint: Optional[FootprintConfig] = None) -> PerceptionWindow:
+        """A window merging its detections as ``config`` says (config/policy.yaml ``window``): what the sim
+        episodes and policy_node both build."""
+        return cls(point_resolution, conf_thresh=conf_thresh, min_support=min_support, footprint=footprint,
+                   **asdict(config))
     def clear(self) -> None:
         self._likely: List[np.ndarray] = []
         self._undefined: List[np.ndarray] = []

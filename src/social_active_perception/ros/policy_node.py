@@ -202,8 +202,7 @@ class PolicyNode:
             self.window_config = load_window_config()
         except (ValueError, TypeError) as e:
             raise ValueError("config/policy.yaml window: %s" % e) from None
-        self.window = PerceptionWindow(point_resolution, conf_thresh=conf_thresh, min_support=min_support,
-                                       **asdict(self.window_config))
+        self.window = PerceptionWindow.from_config(self.window_config, point_resolution, conf_thresh, min_support)
         self.faults = FaultLog(period=5.0, prefix=rospy.get_name() + ": ")
         self._radius_fallback_logged = False
         try:
